@@ -1,0 +1,154 @@
+"""The project's exception hierarchy.
+
+Every error that ``rasmc`` raises on purpose derives from :class:`RasmcError`. Most
+also derive from the standard exception a caller would expect (``ValueError``,
+``FileNotFoundError``, ``KeyError``, ...), so ``except ValueError`` keeps working.
+Messages say what is wrong and what would be right.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+def _listing(names: Iterable[str], limit: int = 60) -> str:
+    names = list(names)
+    shown = ", ".join(repr(n) for n in names[:limit])
+    if len(names) > limit:
+        shown += f", ... ({len(names) - limit} more)"
+    return shown
+
+
+class RasmcError(Exception):
+    """Base class of every error raised by rasmc."""
+
+
+# --------------------------------------------------------------------------- robots
+class RobotLoadError(RasmcError, ValueError):
+    """A robot description could not be turned into a model."""
+
+
+class URDFNotFoundError(RobotLoadError, FileNotFoundError):
+    """The URDF path does not exist."""
+
+    def __init__(self, path: str) -> None:
+        self.path = str(path)
+        super().__init__(
+            f"URDF file not found: {self.path!r}. Give the path of an existing .urdf file, "
+            "a URDF XML string (starting with '<'), or use Robot.from_example_robot_data(name)."
+        )
+
+    def __str__(self) -> str:  # FileNotFoundError would otherwise format errno/strerror
+        return self.args[0]
+
+
+class MalformedURDFError(RobotLoadError):
+    """The URDF text is not well-formed XML or not a valid robot description."""
+
+
+class NoMovableJointError(RobotLoadError):
+    """The model has no degree of freedom to control."""
+
+
+class FloatingBaseError(RobotLoadError):
+    """The model has a floating base, which a fixed-base manipulator controller cannot drive."""
+
+
+class UnknownRobotError(RobotLoadError, KeyError):
+    """The name is not one of the robots shipped by example-robot-data."""
+
+    def __init__(self, name: str, available: Iterable[str]) -> None:
+        self.name = name
+        self.available = sorted(available)
+        super().__init__(
+            f"example-robot-data has no robot named {name!r}. "
+            f"Available robots: {_listing(self.available, limit=200)}."
+        )
+
+    def __str__(self) -> str:  # KeyError would otherwise repr() the message
+        return self.args[0]
+
+
+class UnknownJointError(RasmcError, KeyError):
+    """A joint or frame name that the model does not have."""
+
+    def __init__(self, name: str, available: Iterable[str], what: str = "joint") -> None:
+        self.name = name
+        self.available = list(available)
+        super().__init__(
+            f"The model has no {what} named {name!r}. Valid {what} names: "
+            f"{_listing(self.available)}."
+        )
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+# ----------------------------------------------------------------------- parameters
+class ParameterError(RasmcError, ValueError):
+    """A parameterisation or a partition is inconsistent."""
+
+
+class UnknownParameterError(ParameterError, KeyError):
+    """A parameter name that the regressor or parameterisation does not have."""
+
+    def __init__(self, name: str, available: Iterable[str]) -> None:
+        self.name = name
+        self.available = list(available)
+        super().__init__(
+            f"Unknown parameter name {name!r}. Valid names: {_listing(self.available)}."
+        )
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+class PartitionError(ParameterError):
+    """The split into estimated and robust parameters is not a partition."""
+
+
+class RepresentationError(ParameterError):
+    """A parameterisation cannot represent the robot's true dynamics."""
+
+
+# --------------------------------------------------------------- control, simulation
+class ConfigurationError(RasmcError, ValueError):
+    """A gain, bound, size or option has a wrong value."""
+
+
+class ShapeError(ConfigurationError):
+    """An array has the wrong shape."""
+
+
+
+class TrajectoryLimitError(ConfigurationError):
+    """A reference leaves the robot's position, velocity or acceleration limits."""
+
+
+class SimulationError(RasmcError, RuntimeError):
+    """The simulation could not go on (it diverged, or the state became non-finite)."""
+
+    def __init__(self, message: str, partial=None) -> None:
+        super().__init__(message)
+        #: The result up to the step that failed (a :class:`rasmc.results.SimulationResult`).
+        self.partial = partial
+
+
+class DivergenceError(SimulationError):
+    """The closed loop diverged: the state left the stated bounds or became NaN/inf."""
+
+
+class ScenarioError(RasmcError, ValueError):
+    """A scenario file has an unknown key, or a value of the wrong type or range."""
+
+    def __init__(self, path: str, message: str) -> None:
+        self.key_path = path
+        super().__init__(f"{path}: {message}" if path else message)
+
+
+class ResultFormatError(RasmcError, ValueError):
+    """A saved result directory is missing files or holds the wrong content."""
+
+
+class VisualizationError(RasmcError, RuntimeError):
+    """The viewer could not be started or fed."""

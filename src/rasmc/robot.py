@@ -1,0 +1,542 @@
+"""Fixed-base manipulators loaded from URDF into Pinocchio.
+
+:class:`Robot` wraps a Pinocchio model, its data and its visual model, and exposes the
+quantities of the manipulator equation
+
+.. math::
+
+    M(q)\\,\\dot v + C(q, v)\\,v + G(q) + F(v) = \\tau + d(t, q, v)
+
+(the paper's eq. (7), with ``v = q̇``). ``M``, ``C`` and ``G`` come from Pinocchio
+(``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``); ``inverse_dynamics``
+is ``rnea`` and ``forward_dynamics`` is ``aba``. Both include the URDF/SRDF armature
+(rotor inertia reflected to the joint) but *not* friction, which
+:meth:`Robot.friction_torque` gives separately:
+``F(v) = damping ⊙ v + friction ⊙ sgn(v)`` with the URDF ``<dynamics damping friction>``.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from rasmc.exceptions import (
+    FloatingBaseError,
+    MalformedURDFError,
+    NoMovableJointError,
+    ShapeError,
+    UnknownJointError,
+    UnknownRobotError,
+    URDFNotFoundError,
+)
+
+__all__ = ["Robot", "example_robot_names"]
+
+_FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
+
+
+def example_robot_names() -> list[str]:
+    """Names of the robots that ``example-robot-data`` ships, sorted."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    return sorted(ROBOTS)
+
+
+@dataclass(frozen=True)
+class _Source:
+    """Where a robot came from: enough to rebuild it or to edit its URDF."""
+
+    kind: str  # "file", "xml" or "example-robot-data"
+    name: str
+    urdf_path: str | None
+    urdf_xml: str
+    package_dirs: tuple[str, ...]
+
+
+class Robot:
+    """A fixed-base manipulator: a Pinocchio model plus what the controllers need.
+
+    Build one with :meth:`from_urdf` or :meth:`from_example_robot_data`. The Pinocchio
+    objects stay reachable for direct use: :attr:`model`, :attr:`data`,
+    :attr:`visual_model`, :attr:`collision_model`.
+
+    Configuration ``q`` has shape ``(nq,)``, velocities, accelerations and torques have
+    shape ``(nv,)``. For revolute and prismatic joints ``nq == nv``; a continuous joint
+    stores ``(cos θ, sin θ)`` (``nq = 2``, ``nv = 1``). :meth:`configuration` maps
+    joint coordinates (angles, shape ``(nv,)``) to ``q``.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        visual_model: pin.GeometryModel | None = None,
+        collision_model: pin.GeometryModel | None = None,
+        *,
+        name: str = "robot",
+        source: _Source | None = None,
+        q_reference: np.ndarray | None = None,
+    ) -> None:
+        _check_fixed_base(model, name)
+        if model.nv == 0:
+            raise NoMovableJointError(
+                f"Robot {name!r} has no movable joint (nv = 0): a controller needs at least one "
+                "revolute, continuous or prismatic joint. Fixed joints are merged into links."
+            )
+        self.model: pin.Model = model
+        self.data: pin.Data = model.createData()
+        self.visual_model = visual_model
+        self.collision_model = collision_model
+        self.name = name
+        self.source = source
+        self.q_reference = (
+            pin.neutral(model) if q_reference is None else np.asarray(q_reference, float).copy()
+        )
+        # Joint bookkeeping: one entry per joint with nv >= 1 (index 0 is the universe).
+        self._joint_ids = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
+        self.joint_names: list[str] = [model.names[j] for j in self._joint_ids]
+        self.dof_names: list[str] = []
+        for j in self._joint_ids:
+            nvj = model.joints[j].nv
+            base = model.names[j]
+            self.dof_names += [base] if nvj == 1 else [f"{base}[{k}]" for k in range(nvj)]
+        self.link_names: list[str] = [self._child_link_name(j) for j in self._joint_ids]
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_urdf(
+        cls,
+        source: str | os.PathLike,
+        package_dirs: Sequence[str | os.PathLike] | None = None,
+        *,
+        locked_joints: Sequence[str] = (),
+        q_locked: np.ndarray | None = None,
+        fix_base: bool = False,
+        name: str | None = None,
+    ) -> Robot:
+        """Load a robot from a URDF file path or a URDF XML string.
+
+        Args:
+            source: Path of a ``.urdf`` file, or the URDF XML itself (a string starting
+                with ``<``).
+            package_dirs: Folders searched for ``package://`` mesh URIs. Default: the
+                URDF's folder and its parents.
+            locked_joints: Joint names to lock at ``q_locked`` (e.g. a gripper's fingers).
+            q_locked: Configuration, shape ``(nq,)`` of the unlocked model, at which locked
+                joints are held. Default: the neutral configuration.
+            fix_base: Accept a URDF whose root is a floating joint by locking it.
+            name: Name of the robot. Default: the URDF's ``<robot name>``.
+
+        Raises:
+            URDFNotFoundError: ``source`` is a path that does not exist.
+            MalformedURDFError: the text is not well-formed URDF.
+            NoMovableJointError: the URDF has no revolute, continuous or prismatic joint.
+            FloatingBaseError: the root is floating and ``fix_base`` is false.
+        """
+        xml, path = _read_urdf(source)
+        try:
+            root = ET.fromstring(xml)
+        except ET.ParseError as exc:
+            where = f"file {path!r}" if path else "the URDF string"
+            raise MalformedURDFError(f"{where} is not well-formed XML: {exc}.") from exc
+        if root.tag != "robot":
+            raise MalformedURDFError(
+                f"The URDF's root element is <{root.tag}>; a URDF must have a <robot> root element."
+            )
+        robot_name = name or root.get("name") or (Path(path).stem if path else "robot")
+        if package_dirs is None:
+            package_dirs = _default_package_dirs(path)
+        package_dirs = tuple(str(p) for p in package_dirs)
+        try:
+            model = pin.buildModelFromXML(xml)
+        except Exception as exc:  # pinocchio raises ValueError/RuntimeError with urdfdom text
+            raise MalformedURDFError(
+                f"Pinocchio could not build a model from the URDF of {robot_name!r}: {exc}. "
+                "Check that every joint names existing parent and child links, that each "
+                "<inertial> has <mass> and <inertia>, and that there is a single root link."
+            ) from exc
+        visual_model = collision_model = None
+        try:
+            visual_model = pin.buildGeomFromUrdfString(
+                model, xml, pin.GeometryType.VISUAL, package_dirs=list(package_dirs)
+            )
+            collision_model = pin.buildGeomFromUrdfString(
+                model, xml, pin.GeometryType.COLLISION, package_dirs=list(package_dirs)
+            )
+        except Exception:  # missing meshes: dynamics still work, the 3D view will be empty
+            visual_model = visual_model or pin.GeometryModel()
+            collision_model = collision_model or pin.GeometryModel()
+        src = _Source("file" if path else "xml", robot_name, path, xml, package_dirs)
+        return cls._finish(
+            model,
+            visual_model,
+            collision_model,
+            name=robot_name,
+            source=src,
+            q_reference=None,
+            locked_joints=locked_joints,
+            q_locked=q_locked,
+            fix_base=fix_base,
+        )
+
+    @classmethod
+    def from_example_robot_data(
+        cls,
+        name: str,
+        *,
+        locked_joints: Sequence[str] = (),
+        q_locked: np.ndarray | None = None,
+        fix_base: bool = False,
+    ) -> Robot:
+        """Load a robot shipped by ``example-robot-data`` (e.g. ``"ur5"``, ``"panda"``).
+
+        The package's loader is used as is, so SRDF data (reference posture, rotor inertia
+        and gear ratio folded into the armature) is kept.
+
+        Raises:
+            UnknownRobotError: ``name`` is not one of :func:`example_robot_names`; the
+                message lists them.
+            FloatingBaseError: the robot is mobile and ``fix_base`` is false.
+        """
+        from example_robot_data.robots_loader import ROBOTS
+
+        if name not in ROBOTS:
+            raise UnknownRobotError(name, ROBOTS)
+        loader = ROBOTS[name]()
+        wrapper = loader.robot
+        urdf_path = getattr(loader, "df_path", None)
+        xml = Path(urdf_path).read_text() if urdf_path and Path(urdf_path).exists() else ""
+        package_dirs = (str(Path(loader.model_path).joinpath("..", "..").resolve()),)
+        src = _Source("example-robot-data", name, urdf_path, xml, package_dirs)
+        return cls._finish(
+            wrapper.model,
+            wrapper.visual_model,
+            wrapper.collision_model,
+            name=name,
+            source=src,
+            q_reference=np.asarray(wrapper.q0, float),
+            locked_joints=locked_joints,
+            q_locked=q_locked,
+            fix_base=fix_base,
+        )
+
+    @classmethod
+    def _finish(
+        cls,
+        model,
+        visual_model,
+        collision_model,
+        *,
+        name,
+        source,
+        q_reference,
+        locked_joints,
+        q_locked,
+        fix_base,
+    ) -> Robot:
+        lock_ids: list[int] = []
+        if _floating_root(model) is not None:
+            if not fix_base:
+                _check_fixed_base(model, name)
+            lock_ids.append(1)
+        for jn in locked_joints:
+            if not model.existJointName(jn):
+                movable = [model.names[j] for j in range(1, model.njoints)]
+                raise UnknownJointError(jn, movable)
+            lock_ids.append(model.getJointId(jn))
+        if lock_ids:
+            q0 = q_reference if q_reference is not None else pin.neutral(model)
+            if q_locked is not None:
+                q0 = np.asarray(q_locked, float)
+                if q0.shape != (model.nq,):
+                    raise ShapeError(
+                        f"q_locked has shape {q0.shape}; it must be ({model.nq},), a configuration "
+                        f"of the full model of {name!r} before locking."
+                    )
+            geoms = [g for g in (visual_model, collision_model) if g is not None]
+            reduced = pin.buildReducedModel(model, geoms, sorted(set(lock_ids)), q0)
+            model, reduced_geoms = reduced[0], list(reduced[1])
+            if visual_model is not None:
+                visual_model = reduced_geoms.pop(0)
+            if collision_model is not None:
+                collision_model = reduced_geoms.pop(0)
+            q_reference = None
+        return cls(
+            model,
+            visual_model,
+            collision_model,
+            name=name,
+            source=source,
+            q_reference=q_reference,
+        )
+
+    # ------------------------------------------------------------------- properties
+    @property
+    def nq(self) -> int:
+        """Size of a configuration vector ``q``."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of degrees of freedom (size of ``v``, ``a`` and ``τ``)."""
+        return self.model.nv
+
+    @property
+    def lower_position_limit(self) -> np.ndarray:
+        """Lower joint limits, shape ``(nq,)`` [rad] or [m]."""
+        return np.array(self.model.lowerPositionLimit, float)
+
+    @property
+    def upper_position_limit(self) -> np.ndarray:
+        """Upper joint limits, shape ``(nq,)`` [rad] or [m]."""
+        return np.array(self.model.upperPositionLimit, float)
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Joint velocity limits, shape ``(nv,)`` [rad/s] or [m/s]."""
+        return np.array(self.model.velocityLimit, float)
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Joint effort limits, shape ``(nv,)`` [N·m] or [N]."""
+        return np.array(self.model.effortLimit, float)
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Armature (reflected rotor inertia) per DoF, shape ``(nv,)`` [kg·m²]."""
+        return np.array(self.model.armature, float)
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Viscous friction per DoF from URDF ``<dynamics damping>``, ``(nv,)`` [N·m·s/rad]."""
+        return np.array(self.model.damping, float)
+
+    @property
+    def friction(self) -> np.ndarray:
+        """Coulomb friction per DoF from URDF ``<dynamics friction>``, ``(nv,)`` [N·m]."""
+        return np.array(self.model.friction, float)
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity acceleration in the world frame, shape ``(3,)`` [m/s²]."""
+        return np.array(self.model.gravity.linear, float)
+
+    @property
+    def has_continuous_joints(self) -> bool:
+        """Whether some joint has ``nq != nv`` (e.g. a continuous joint)."""
+        return self.model.nq != self.model.nv
+
+    @property
+    def position_limited(self) -> np.ndarray:
+        """Mask, shape ``(nv,)``: DoFs whose coordinate has finite position limits."""
+        mask = np.zeros(self.nv, bool)
+        for j in self._joint_ids:
+            jm = self.model.joints[j]
+            if jm.nq == jm.nv:
+                lo = self.model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+                hi = self.model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+                mask[jm.idx_v : jm.idx_v + jm.nv] = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+        return mask
+
+    def coordinate_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position limits in joint coordinates, each shape ``(nv,)`` (±inf where unlimited)."""
+        lo = np.full(self.nv, -np.inf)
+        hi = np.full(self.nv, np.inf)
+        mask = self.position_limited
+        for j in self._joint_ids:
+            jm = self.model.joints[j]
+            if jm.nq == jm.nv:
+                sl = slice(jm.idx_v, jm.idx_v + jm.nv)
+                lo[sl] = self.model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+                hi[sl] = self.model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+        lo[~mask] = -np.inf
+        hi[~mask] = np.inf
+        return lo, hi
+
+    # ------------------------------------------------------------- configurations
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration, shape ``(nq,)``."""
+        return pin.neutral(self.model)
+
+    def configuration(self, coordinates: np.ndarray) -> np.ndarray:
+        """Map joint coordinates (angles/displacements, shape ``(nv,)``) to ``q`` ``(nq,)``.
+
+        Identity for revolute and prismatic joints; ``θ ↦ (cos θ, sin θ)`` for continuous ones.
+        """
+        x = self._vec(coordinates, self.nv, "coordinates")
+        if not self.has_continuous_joints:
+            return x.copy()
+        return pin.integrate(self.model, pin.neutral(self.model), x)
+
+    def coordinates(self, q: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`configuration`: joint coordinates ``(nv,)`` of ``q`` ``(nq,)``."""
+        q = self._vec(q, self.nq, "q")
+        if not self.has_continuous_joints:
+            return q.copy()
+        return pin.difference(self.model, pin.neutral(self.model), q)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """``q1 ⊖ q0`` on the configuration manifold, shape ``(nv,)`` (``q1 − q0`` if nq == nv)."""
+        if not self.has_continuous_joints:
+            return np.asarray(q1, float) - np.asarray(q0, float)
+        return pin.difference(self.model, q0, q1)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly inside the joint limits (seeded by ``rng``).
+
+        Unlimited coordinates are drawn in ``[-π, π]``.
+        """
+        lo, hi = self.coordinate_limits()
+        lo = np.where(np.isfinite(lo), lo, -np.pi)
+        hi = np.where(np.isfinite(hi), hi, np.pi)
+        return self.configuration(rng.uniform(lo, hi))
+
+    # -------------------------------------------------------------------- dynamics
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix ``M(q)`` (with armature), shape ``(nv, nv)`` [kg·m²]."""
+        q = self._vec(q, self.nq, "q")
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis/centrifugal matrix ``C(q, v)``, shape ``(nv, nv)``.
+
+        Pinocchio's Christoffel-symbol form: ``Ṁ − 2C`` is skew-symmetric (Property 2).
+        """
+        q = self._vec(q, self.nq, "q")
+        v = self._vec(v, self.nv, "v")
+        return np.array(pin.computeCoriolisMatrix(self.model, self.data, q, v))
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalised gravity torque ``G(q)``, shape ``(nv,)`` [N·m]."""
+        q = self._vec(q, self.nq, "q")
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, q))
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``M a + C v + G`` by RNEA (armature included, friction not), shape ``(nv,)``."""
+        q = self._vec(q, self.nq, "q")
+        v = self._vec(v, self.nv, "v")
+        a = self._vec(a, self.nv, "a")
+        return np.array(pin.rnea(self.model, self.data, q, v, a))
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Acceleration ``a`` with ``inverse_dynamics(q, v, a) == tau`` by ABA, shape ``(nv,)``."""
+        q = self._vec(q, self.nq, "q")
+        v = self._vec(v, self.nv, "v")
+        tau = self._vec(tau, self.nv, "tau")
+        return np.array(pin.aba(self.model, self.data, q, v, tau))
+
+    def friction_torque(self, v: np.ndarray) -> np.ndarray:
+        """URDF friction ``F(v) = damping ⊙ v + friction ⊙ sgn(v)``, shape ``(nv,)`` [N·m]."""
+        v = self._vec(v, self.nv, "v")
+        return self.model.damping * v + self.model.friction * np.sign(v)
+
+    # ------------------------------------------------------------------- editing
+    def copy(self) -> Robot:
+        """A deep copy: its model can be edited without touching this one."""
+        return Robot(
+            self.model.copy(),
+            None if self.visual_model is None else self.visual_model.copy(),
+            None if self.collision_model is None else self.collision_model.copy(),
+            name=self.name,
+            source=self.source,
+            q_reference=self.q_reference,
+        )
+
+    def with_friction(self, damping=None, friction=None) -> Robot:
+        """A copy with other viscous (``damping``) and/or Coulomb (``friction``) coefficients."""
+        out = self.copy()
+        if damping is not None:
+            out.model.damping = np.broadcast_to(np.asarray(damping, float), (self.nv,)).copy()
+        if friction is not None:
+            out.model.friction = np.broadcast_to(np.asarray(friction, float), (self.nv,)).copy()
+        return out
+
+    def joint_id(self, name: str) -> int:
+        """Pinocchio index of a movable joint named ``name``."""
+        if name not in self.joint_names:
+            raise UnknownJointError(name, self.joint_names)
+        return self.model.getJointId(name)
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio index of the frame ``name``."""
+        if not self.model.existFrame(name):
+            raise UnknownJointError(name, [f.name for f in self.model.frames], what="frame")
+        return self.model.getFrameId(name)
+
+    def end_effector_frame(self) -> str:
+        """A sensible default tool frame: the last frame attached to the deepest joint."""
+        deepest = max(self._joint_ids, key=lambda j: (len(self.model.supports[j]), j))
+        names = [f.name for f in self.model.frames if f.parentJoint == deepest]
+        return names[-1] if names else self.model.frames[-1].name
+
+    def __deepcopy__(self, memo) -> Robot:
+        return self.copy()
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, joints={self.joint_names})"
+
+    # ---------------------------------------------------------------- internals
+    def _child_link_name(self, joint_id: int) -> str:
+        for f in self.model.frames:
+            if f.parentJoint == joint_id and f.type == pin.FrameType.BODY:
+                return f.name
+        return self.model.names[joint_id]
+
+    def _vec(self, x, n: int, what: str) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (n,):
+            raise ShapeError(f"{what} has shape {x.shape}; {self.name!r} needs shape ({n},).")
+        return x
+
+
+def _read_urdf(source) -> tuple[str, str | None]:
+    """Return ``(xml_text, path_or_None)`` for a path or an XML string."""
+    if isinstance(source, os.PathLike) or (
+        isinstance(source, str) and not source.lstrip().startswith("<")
+    ):
+        path = Path(source)
+        if not path.is_file():
+            raise URDFNotFoundError(str(source))
+        try:
+            return path.read_text(), str(path)
+        except UnicodeDecodeError as exc:
+            raise MalformedURDFError(f"{str(path)!r} is not a text file: {exc}.") from exc
+    if isinstance(source, bytes):
+        return source.decode(), None
+    if not isinstance(source, str):
+        raise MalformedURDFError(
+            f"A URDF source must be a path or an XML string, not {type(source).__name__}."
+        )
+    return source, None
+
+
+def _default_package_dirs(path: str | None) -> tuple[str, ...]:
+    if path is None:
+        return ()
+    p = Path(path).resolve().parent
+    return tuple(str(d) for d in [p, *list(p.parents)[:3]])
+
+
+def _floating_root(model: pin.Model) -> str | None:
+    if model.njoints > 1 and model.parents[1] == 0:
+        short = model.joints[1].shortname()
+        if short in _FLOATING_JOINTS or short.startswith("JointModelFreeFlyer"):
+            return short
+    return None
+
+
+def _check_fixed_base(model: pin.Model, name: str) -> None:
+    kind = _floating_root(model)
+    if kind is not None:
+        raise FloatingBaseError(
+            f"Robot {name!r} has a floating base (root joint {model.names[1]!r} of type {kind}). "
+            "rasmc controls fixed-base manipulators; pass fix_base=True to lock the base at its "
+            "reference pose, or load a fixed-base URDF."
+        )
+
