@@ -120,7 +120,6 @@ class ShapeError(ConfigurationError):
     """An array has the wrong shape."""
 
 
-
 class TrajectoryLimitError(ConfigurationError):
     """A reference leaves the robot's position, velocity or acceleration limits."""
 

@@ -105,7 +105,7 @@ class Robot:
             nvj = model.joints[j].nv
             base = model.names[j]
             self.dof_names += [base] if nvj == 1 else [f"{base}[{k}]" for k in range(nvj)]
-        self.link_names: list[str] = [self._child_link_name(j) for j in self._joint_ids]
+        self.link_names: list[str] = [self.body_name(j) for j in self._joint_ids]
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -482,7 +482,8 @@ class Robot:
         return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, joints={self.joint_names})"
 
     # ---------------------------------------------------------------- internals
-    def _child_link_name(self, joint_id: int) -> str:
+    def body_name(self, joint_id: int) -> str:
+        """Name of the link that joint ``joint_id`` carries (its first BODY frame)."""
         for f in self.model.frames:
             if f.parentJoint == joint_id and f.type == pin.FrameType.BODY:
                 return f.name
@@ -539,4 +540,3 @@ def _check_fixed_base(model: pin.Model, name: str) -> None:
             "rasmc controls fixed-base manipulators; pass fix_base=True to lock the base at its "
             "reference pose, or load a fixed-base URDF."
         )
-
