@@ -57,6 +57,8 @@ class _Source:
     urdf_path: str | None
     urdf_xml: str
     package_dirs: tuple[str, ...]
+    locked_joints: tuple[str, ...] = ()
+    fix_base: bool = False
 
 
 class Robot:
@@ -171,7 +173,15 @@ class Robot:
         except Exception:  # missing meshes: dynamics still work, the 3D view will be empty
             visual_model = visual_model or pin.GeometryModel()
             collision_model = collision_model or pin.GeometryModel()
-        src = _Source("file" if path else "xml", robot_name, path, xml, package_dirs)
+        src = _Source(
+            "file" if path else "xml",
+            robot_name,
+            path,
+            xml,
+            package_dirs,
+            tuple(locked_joints),
+            fix_base,
+        )
         return cls._finish(
             model,
             visual_model,
@@ -212,7 +222,15 @@ class Robot:
         urdf_path = getattr(loader, "df_path", None)
         xml = Path(urdf_path).read_text() if urdf_path and Path(urdf_path).exists() else ""
         package_dirs = (str(Path(loader.model_path).joinpath("..", "..").resolve()),)
-        src = _Source("example-robot-data", name, urdf_path, xml, package_dirs)
+        src = _Source(
+            "example-robot-data",
+            name,
+            urdf_path,
+            xml,
+            package_dirs,
+            tuple(locked_joints),
+            fix_base,
+        )
         return cls._finish(
             wrapper.model,
             wrapper.visual_model,
@@ -475,6 +493,22 @@ class Robot:
         names = [f.name for f in self.model.frames if f.parentJoint == deepest]
         return names[-1] if names else self.model.frames[-1].name
 
+    def spec(self) -> dict:
+        """A JSON-serialisable description from which :func:`rasmc.load_robot` rebuilds it.
+
+        ``{"robot": name_or_path, "locked_joints": [...], "fix_base": bool}``; a robot built
+        from an XML string carries the XML itself under ``"urdf_xml"``.
+        """
+        src = self.source
+        if src is None:
+            return {"robot": self.name, "locked_joints": [], "fix_base": False}
+        out = {"robot": src.name, "locked_joints": list(src.locked_joints), "fix_base": src.fix_base}
+        if src.kind == "file":
+            out["robot"] = _portable_path(src.urdf_path)
+        elif src.kind == "xml":
+            out["urdf_xml"] = src.urdf_xml
+        return out
+
     def __deepcopy__(self, memo) -> Robot:
         return self.copy()
 
@@ -515,6 +549,22 @@ def _read_urdf(source) -> tuple[str, str | None]:
             f"A URDF source must be a path or an XML string, not {type(source).__name__}."
         )
     return source, None
+
+
+def _portable_path(path: str | None) -> str:
+    """A project robot's path as its short name; other paths relative to the cwd if inside."""
+    if path is None:
+        return ""
+    from rasmc.robots import project_robot_names, robot_path
+
+    for name in project_robot_names():
+        if Path(path).resolve() == robot_path(name).resolve():
+            return name
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(Path.cwd()))
+    except ValueError:
+        return str(p)
 
 
 def _default_package_dirs(path: str | None) -> tuple[str, ...]:

@@ -9,7 +9,7 @@ from pathlib import Path
 from rasmc.exceptions import UnknownRobotError
 from rasmc.robot import Robot, example_robot_names
 
-__all__ = ["load_robot", "project_robot_names", "robot_path"]
+__all__ = ["load_robot", "project_robot_names", "robot_from_spec", "robot_path"]
 
 _PROJECT_ROBOTS = {"two_link": "two_link.urdf"}
 
@@ -52,3 +52,14 @@ def load_robot(spec: str | os.PathLike, **kwargs) -> Robot:
                 return Robot.from_example_robot_data(spec, **kwargs)
             raise UnknownRobotError(spec, project_robot_names() + example_robot_names())
     return Robot.from_urdf(spec, **kwargs)
+
+
+def robot_from_spec(spec: dict) -> Robot:
+    """Rebuild a robot from :meth:`Robot.spec` (as saved in a result's scenario)."""
+    kwargs = {
+        "locked_joints": tuple(spec.get("locked_joints", ())),
+        "fix_base": bool(spec.get("fix_base", False)),
+    }
+    if spec.get("urdf_xml"):
+        return Robot.from_urdf(spec["urdf_xml"], **kwargs)
+    return load_robot(spec["robot"], **kwargs)
