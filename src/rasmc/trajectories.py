@@ -29,6 +29,7 @@ reference into a JSON-serialisable dictionary and back.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -233,15 +234,15 @@ class Constant(Reference):
         self.q = _vector(q, "q")
         self.nv = self.q.size
 
-    def _evaluate(self, t):
+    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         q = np.broadcast_to(self.q, (t.size, self.nv)).copy()
         z = np.zeros_like(q)
         return q, z, z.copy()
 
-    def _check_window(self):
+    def _check_window(self) -> tuple[float, float]:
         return 0.0, 0.0
 
-    def _params(self):
+    def _params(self) -> dict[str, Any]:
         return {"q": self.q.tolist()}
 
 
@@ -270,7 +271,7 @@ class Quintic(Reference):
     def __init__(self, q0: ArrayLike, q1: ArrayLike, t0: float, t1: float) -> None:
         self.q0 = _vector(q0, "q0")
         self.nv = self.q0.size
-        self.q1 = _vector(q1, "q1", self.nv) if np.ndim(q1) else _vector(q1, "q1", self.nv)
+        self.q1 = _vector(q1, "q1", self.nv)
         self.t0 = _scalar(t0, "t0")
         self.t1 = _scalar(t1, "t1")
         if not self.t1 > self.t0:
@@ -283,10 +284,10 @@ class Quintic(Reference):
         """Arrival time ``t1`` [s]."""
         return self.t1
 
-    def _check_window(self):
+    def _check_window(self) -> tuple[float, float]:
         return min(0.0, self.t0), self.t1
 
-    def _evaluate(self, t):
+    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         T = self.t1 - self.t0
         tau = np.clip((t - self.t0) / T, 0.0, 1.0)[:, None]
         s = tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
@@ -295,7 +296,7 @@ class Quintic(Reference):
         dq = self.q1 - self.q0
         return (1.0 - s) * self.q0 + s * self.q1, ds * dq, dds * dq
 
-    def _params(self):
+    def _params(self) -> dict[str, Any]:
         return {"q0": self.q0.tolist(), "q1": self.q1.tolist(), "t0": self.t0, "t1": self.t1}
 
 
@@ -373,14 +374,16 @@ class MinimumJerk(Reference):
         return V, A
 
     @staticmethod
-    def _segment_coefficients(W, T, V, A) -> np.ndarray:
+    def _segment_coefficients(
+        W: np.ndarray, T: np.ndarray, V: np.ndarray, A: np.ndarray
+    ) -> np.ndarray:
         """Coefficients ``c_0..c_5`` of each segment in ``τ = t − t_k``: ``(K−1, 6, nv)``."""
         h = np.diff(T)[:, None]
         p0, p1, v0, v1, a0, a1 = W[:-1], W[1:], V[:-1], V[1:], A[:-1], A[1:]
         dp = p1 - p0
         c3 = (20 * dp - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h**2) / (2 * h**3)
         c4 = (-30 * dp + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h**2) / (2 * h**4)
-        c5 = (12 * dp - 6 * (v1 + v0) * h - (a1 - a0) * h**2) / (2 * h**5)
+        c5 = (12 * dp - 6 * (v1 + v0) * h + (a1 - a0) * h**2) / (2 * h**5)
         return np.stack([p0, v0, 0.5 * a0, c3, c4, c5], axis=1)
 
     @property
@@ -388,10 +391,10 @@ class MinimumJerk(Reference):
         """Time of the last waypoint [s]."""
         return float(self.times[-1])
 
-    def _check_window(self):
+    def _check_window(self) -> tuple[float, float]:
         return min(0.0, float(self.times[0])), float(self.times[-1])
 
-    def _evaluate(self, t):
+    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         T = self.times
         k = np.clip(np.searchsorted(T, t, side="right") - 1, 0, T.size - 2)
         tau = np.clip(t - T[k], 0.0, T[k + 1] - T[k])[:, None]
@@ -408,7 +411,7 @@ class MinimumJerk(Reference):
         a[after] = 0.0
         return q, v, a
 
-    def _params(self):
+    def _params(self) -> dict[str, Any]:
         return {"waypoints": self.waypoints.tolist(), "times": self.times.tolist()}
 
 
@@ -448,10 +451,10 @@ class Sinusoid(Reference):
         f = self.frequency_hz
         return float(1.0 / f[0]) if np.all(f == f[0]) else None
 
-    def _check_window(self):
+    def _check_window(self) -> tuple[float, float]:
         return 0.0, float(1.0 / self.frequency_hz.min())
 
-    def _evaluate(self, t):
+    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         w = 2.0 * np.pi * self.frequency_hz
         arg = np.outer(t, w) + self.phase
         s, c = np.sin(arg), np.cos(arg)
@@ -461,7 +464,7 @@ class Sinusoid(Reference):
             -self.amplitude * w**2 * s,
         )
 
-    def _params(self):
+    def _params(self) -> dict[str, Any]:
         return {
             "offset": self.offset.tolist(),
             "amplitude": self.amplitude.tolist(),
@@ -472,15 +475,15 @@ class Sinusoid(Reference):
 
 # ----------------------------------------------------------------------- FourierSeries
 class FourierSeries(Reference):
-    """Finite Fourier series, the usual exciting trajectory for identification.
+    r"""Finite Fourier series, the usual exciting trajectory for identification.
 
     With ``ω_f = 2π f`` (``f = base_frequency_hz``) and ``H`` harmonics (Swevers et al.,
     1997), per joint ``i``:
 
     .. math::
 
-        q_i(t) = q_{0,i} + \\sum_{l=1}^{H} \\frac{a_{il}}{ω_f l} \\sin(ω_f l t)
-                 - \\frac{b_{il}}{ω_f l} \\cos(ω_f l t),
+        q_i(t) = q_{0,i} + \sum_{l=1}^{H} \frac{a_{il}}{ω_f l} \sin(ω_f l t)
+                 - \frac{b_{il}}{ω_f l} \cos(ω_f l t),
 
     so ``q̇_i = Σ a_il cos(ω_f l t) + b_il sin(ω_f l t)``. The reference is periodic with
     period ``1/f`` and ``offset`` is its mean position over a period. Note that ``q(0)``
@@ -533,14 +536,14 @@ class FourierSeries(Reference):
         """``1 / base_frequency_hz`` [s]."""
         return 1.0 / self.base_frequency_hz
 
-    def _check_window(self):
+    def _check_window(self) -> tuple[float, float]:
         return 0.0, self.period
 
-    def _evaluate(self, t):
+    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         q, v, acc = _fourier_terms(self.a, self.b, self.base_frequency_hz, t)
         return q + self.offset, v, acc
 
-    def _params(self):
+    def _params(self) -> dict[str, Any]:
         return {
             "offset": self.offset.tolist(),
             "a": self.a.tolist(),
@@ -638,7 +641,7 @@ class FourierSeries(Reference):
                     m * lim.acceleration / a_peak,
                 ]
             )
-        scale = np.nan_to_num(ratios, nan=np.inf).min(axis=0)
+        scale = np.where(np.isnan(ratios), np.inf, ratios).min(axis=0)
         if not np.all(np.isfinite(scale)):
             bad = [lim.names[i] for i in np.flatnonzero(~np.isfinite(scale))]
             raise ConfigurationError(
@@ -646,7 +649,7 @@ class FourierSeries(Reference):
                 "give a finite position range, velocity limit or acceleration limit."
             )
         cen = np.zeros(n) if center is None else _vector(center, "center", n)
-        mid = np.where(bounded, 0.5 * (lim.lower + lim.upper), 0.0)
+        mid = 0.5 * (np.where(bounded, lim.lower, 0.0) + np.where(bounded, lim.upper, 0.0))
         offset = np.where(bounded, mid - 0.5 * scale * (p_max + p_min), cen)
         lo_q, hi_q = offset + scale * p_min, offset + scale * p_max
         out = (lo_q < lim.lower) | (hi_q > lim.upper)
@@ -664,10 +667,12 @@ def _fourier_terms(a: np.ndarray, b: np.ndarray, f: float, t: np.ndarray):
     """Oscillating part of the series (no offset): q, v, a each ``(N, nv)``."""
     w = 2.0 * np.pi * f * np.arange(1, a.shape[1] + 1)  # (H,)
     arg = np.outer(t, w)
-    s, c = np.sin(arg), np.cos(arg)
-    q = s @ (a / w).T - c @ (b / w).T
-    v = c @ a.T + s @ b.T
-    acc = -s @ (a * w).T + c @ (b * w).T
+    s, c = np.sin(arg)[:, None, :], np.cos(arg)[:, None, :]  # (N, 1, H)
+    # Element-wise sums over the harmonics (not BLAS), so that each time's result does
+    # not depend on how many times are sampled together.
+    q = (s * (a / w) - c * (b / w)).sum(axis=-1)
+    v = (c * a + s * b).sum(axis=-1)
+    acc = (c * (b * w) - s * (a * w)).sum(axis=-1)
     return q, v, acc
 
 
@@ -837,7 +842,9 @@ def check_limits(
     if times[-1] < t_b:
         times = np.append(times, t_b)
 
-    tol = lambda x: _LIMIT_RTOL * np.maximum(1.0, np.abs(x))  # noqa: E731
+    def tol(x: np.ndarray) -> np.ndarray:
+        return _LIMIT_RTOL * np.maximum(1.0, np.abs(np.where(np.isfinite(x), x, 0.0)))
+
     chunk = max(1, 200_000 // max(1, reference.nv))
     for start in range(0, times.size, chunk):
         ts = times[start : start + chunk]
@@ -861,7 +868,9 @@ def check_limits(
             _raise_limit(lim, i, float(ts[r]), quantity, side, s, r)
 
 
-def _raise_limit(lim: _Limits, i, t, quantity, side, s: ReferenceSample, r) -> None:
+def _raise_limit(
+    lim: _Limits, i: int, t: float, quantity: str, side: str, s: ReferenceSample, r: int
+) -> None:
     u = lim.units[i]
     unit = {"position": u, "velocity": f"{u}/s", "acceleration": f"{u}/s²"}[quantity] if u else ""
     sp = " " if unit else ""
@@ -919,8 +928,6 @@ def reference_from_dict(d: Mapping[str, Any]) -> Reference:
         raise ConfigurationError(f"Unknown reference kind {kind!r}; valid kinds: {kinds}.")
     cls = Reference._registry[kind]
     params = {k: v for k, v in d.items() if k != "kind"}
-    import inspect
-
     sig = inspect.signature(cls.__init__)
     accepted = [p for p in sig.parameters if p != "self"]
     required = [
