@@ -133,6 +133,10 @@ class SimulationError(RasmcError, RuntimeError):
         self.partial = partial
 
 
+class SimulationInterrupted(SimulationError):
+    """The run was interrupted (Ctrl-C); ``.partial`` holds what was computed."""
+
+
 class DivergenceError(SimulationError):
     """The closed loop diverged: the state left the stated bounds or became NaN/inf."""
 

@@ -1,11 +1,11 @@
-"""The full joint-torque regressor: rigid bodies, armature and friction, with named columns.
+r"""The full joint-torque regressor: rigid bodies, armature and friction, with named columns.
 
 For every URDF, with ``θ = parameters()`` (the model's true values),
 
 .. math::
 
-    Y(q, v, a)\\,θ = M(q) a + C(q, v) v + G(q) + F(v)
-    = \\mathrm{rnea}(q, v, a) + \\mathrm{damping} ⊙ v + \\mathrm{friction} ⊙ \\mathrm{sgn}(v).
+    Y(q, v, a)\,θ = M(q) a + C(q, v) v + G(q) + F(v)
+    = \mathrm{rnea}(q, v, a) + \mathrm{damping} ⊙ v + \mathrm{friction} ⊙ \mathrm{sgn}(v).
 
 The rigid-body block is ``pinocchio.computeJointTorqueRegressor`` (10 columns per body,
 ``[m, m·cx, m·cy, m·cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``, inertia about the joint frame's
@@ -20,7 +20,7 @@ is :meth:`Regressor.evaluate` with ``v_ref``; it uses the polarisation identity
 
 .. math::
 
-    Y_{SL}(q, v, v_r, a) = Y(q, 0, a) + \\tfrac14\\,[Y(q, v + v_r, 0) − Y(q, v − v_r, 0)]
+    Y_{SL}(q, v, v_r, a) = Y(q, 0, a) + \tfrac14\,[Y(q, v + v_r, 0) − Y(q, v − v_r, 0)]
 
 (exact, since Pinocchio's ``C`` comes from Christoffel symbols, symmetric in the two
 velocity arguments), with the friction columns taken at the actual velocity ``v``.

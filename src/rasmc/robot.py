@@ -1,11 +1,11 @@
-"""Fixed-base manipulators loaded from URDF into Pinocchio.
+r"""Fixed-base manipulators loaded from URDF into Pinocchio.
 
 :class:`Robot` wraps a Pinocchio model, its data and its visual model, and exposes the
 quantities of the manipulator equation
 
 .. math::
 
-    M(q)\\,\\dot v + C(q, v)\\,v + G(q) + F(v) = \\tau + d(t, q, v)
+    M(q)\,\dot v + C(q, v)\,v + G(q) + F(v) = \tau + d(t, q, v)
 
 (the paper's eq. (7), with ``v = q̇``). ``M``, ``C`` and ``G`` come from Pinocchio
 (``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``); ``inverse_dynamics``
@@ -502,7 +502,11 @@ class Robot:
         src = self.source
         if src is None:
             return {"robot": self.name, "locked_joints": [], "fix_base": False}
-        out = {"robot": src.name, "locked_joints": list(src.locked_joints), "fix_base": src.fix_base}
+        out = {
+            "robot": src.name,
+            "locked_joints": list(src.locked_joints),
+            "fix_base": src.fix_base,
+        }
         if src.kind == "file":
             out["robot"] = _portable_path(src.urdf_path)
         elif src.kind == "xml":

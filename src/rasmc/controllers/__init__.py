@@ -1,0 +1,25 @@
+"""Controllers behind one interface (:class:`Controller`): the paper's and baselines."""
+
+from rasmc.controllers.base import Controller, ControlStep
+from rasmc.controllers.bounds import (
+    CoriolisBound,
+    DisturbanceBound,
+    NominalCoriolisBound,
+    PaperTwoLinkCoriolisBound,
+    ZeroCoriolisBound,
+)
+from rasmc.controllers.computed_torque import ComputedTorque
+from rasmc.controllers.robust_adaptive_smc import RobustAdaptiveSMC, sat
+
+__all__ = [
+    "ComputedTorque",
+    "ControlStep",
+    "Controller",
+    "CoriolisBound",
+    "DisturbanceBound",
+    "NominalCoriolisBound",
+    "PaperTwoLinkCoriolisBound",
+    "RobustAdaptiveSMC",
+    "ZeroCoriolisBound",
+    "sat",
+]

@@ -1,0 +1,97 @@
+"""The controller interface: time, measured state and reference in, joint torque out."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from rasmc.exceptions import ShapeError
+from rasmc.robot import Robot
+
+__all__ = ["ControlStep", "Controller"]
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """What a controller computed at one step (logged by the simulator).
+
+    Attributes:
+        tau: Commanded joint torque, shape ``(nv,)`` [N·m].
+        e: Position error ``q ⊖ q_d``, shape ``(nv,)`` [rad].
+        e_dot: Velocity error ``v − v_d``, shape ``(nv,)`` [rad/s].
+        S: Sliding variable ``ė + C_s e`` (eq. (8)), shape ``(nv,)`` [rad/s]; zeros for
+            controllers without one.
+        theta_hat: The estimate ``θ̂_E`` used for ``tau``, shape ``(L,)``; empty if none.
+        gain: Switching gains ``k_i`` (eq. (21)/(24)), shape ``(nv,)``; zeros if none.
+    """
+
+    tau: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    S: np.ndarray
+    theta_hat: np.ndarray
+    gain: np.ndarray
+
+
+class Controller(ABC):
+    """A joint-torque controller for one robot model (the *nominal* one).
+
+    Subclasses implement :meth:`compute_torque`; adaptive state lives inside the object
+    and is advanced by each call. :meth:`reset` returns to the initial state.
+    """
+
+    #: Short name used in tables and file names.
+    name: str = "controller"
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.last_step: ControlStep | None = None
+
+    @abstractmethod
+    def compute_torque(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_d: np.ndarray,
+        v_d: np.ndarray,
+        a_d: np.ndarray,
+    ) -> np.ndarray:
+        """Joint torque at time ``t`` [s] for the measured ``q`` ``(nq,)``, ``v`` ``(nv,)``.
+
+        ``q_d, v_d, a_d`` are the reference in joint coordinates, each ``(nv,)``.
+        Returns ``τ``, shape ``(nv,)`` [N·m], and sets :attr:`last_step`.
+        """
+
+    def reset(self) -> None:
+        """Forget the adaptive state (back to the initial estimates)."""
+        self.last_step = None
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """Current parameter estimate ``θ̂_E``, shape ``(L,)`` (empty if not adaptive)."""
+        return np.zeros(0)
+
+    @property
+    def estimated_names(self) -> tuple[str, ...]:
+        """Names of the estimated parameters (empty if not adaptive)."""
+        return ()
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable description of the controller and its gains."""
+        return {"type": type(self).__name__}
+
+    # ------------------------------------------------------------------ helpers
+    def _errors(self, q, v, q_d, v_d) -> tuple[np.ndarray, np.ndarray]:
+        robot = self.robot
+        q = np.asarray(q, float)
+        v = np.asarray(v, float)
+        if q.shape != (robot.nq,) or v.shape != (robot.nv,):
+            raise ShapeError(
+                f"{self.name}: q must be ({robot.nq},) and v ({robot.nv},); "
+                f"got {q.shape} and {v.shape}."
+            )
+        q_d_conf = robot.configuration(q_d) if robot.has_continuous_joints else q_d
+        return robot.difference(q_d_conf, q), v - v_d
