@@ -57,11 +57,13 @@ class FloatingBaseError(RobotLoadError):
 class UnknownRobotError(RobotLoadError, KeyError):
     """The name is not one of the robots shipped by example-robot-data."""
 
-    def __init__(self, name: str, available: Iterable[str]) -> None:
+    def __init__(
+        self, name: str, available: Iterable[str], where: str = "example-robot-data"
+    ) -> None:
         self.name = name
         self.available = sorted(available)
         super().__init__(
-            f"example-robot-data has no robot named {name!r}. "
+            f"{where} has no robot named {name!r}. "
             f"Available robots: {_listing(self.available, limit=200)}."
         )
 

@@ -409,7 +409,13 @@ class Partition:
             for k in values:
                 if k not in self.robust:
                     raise UnknownParameterError(k, self.robust)
-            return np.array([float(values.get(k, default)) for k in self.robust])
+            missing = [k for k in self.robust if k not in values]
+            if missing:
+                raise PartitionError(
+                    f"{what} gives no value for the robust parameters {missing}; "
+                    "give one for each robust parameter."
+                )
+            return np.array([float(values[k]) for k in self.robust])
         arr = np.asarray(values, float).reshape(-1)
         if arr.shape != (n,):
             raise ShapeError(

@@ -278,12 +278,20 @@ class Robot:
                     )
             geoms = [g for g in (visual_model, collision_model) if g is not None]
             reduced = pin.buildReducedModel(model, geoms, sorted(set(lock_ids)), q0)
+            # Keep the reference posture (or q_locked) of the joints that stay free.
+            free = [j for j in range(1, model.njoints) if j not in lock_ids]
+            q_reference = np.concatenate(
+                [np.zeros(0)]
+                + [
+                    q0[model.joints[j].idx_q : model.joints[j].idx_q + model.joints[j].nq]
+                    for j in free
+                ]
+            )
             model, reduced_geoms = reduced[0], list(reduced[1])
             if visual_model is not None:
                 visual_model = reduced_geoms.pop(0)
             if collision_model is not None:
                 collision_model = reduced_geoms.pop(0)
-            q_reference = None
         return cls(
             model,
             visual_model,

@@ -32,7 +32,7 @@ def project_robot_names() -> list[str]:
 def robot_path(name: str) -> Path:
     """Path of the URDF of a project robot (e.g. ``"two_link"``)."""
     if name not in _PROJECT_ROBOTS:
-        raise UnknownRobotError(name, project_robot_names())
+        raise UnknownRobotError(name, project_robot_names(), where="rasmc's robots/ folder")
     return _robots_dir() / _PROJECT_ROBOTS[name]
 
 
@@ -50,7 +50,11 @@ def load_robot(spec: str | os.PathLike, **kwargs) -> Robot:
         if not looks_like_path:
             if spec in example_robot_names():
                 return Robot.from_example_robot_data(spec, **kwargs)
-            raise UnknownRobotError(spec, project_robot_names() + example_robot_names())
+            raise UnknownRobotError(
+                spec,
+                project_robot_names() + example_robot_names(),
+                where="Neither rasmc's robots/ folder nor example-robot-data",
+            )
     return Robot.from_urdf(spec, **kwargs)
 
 

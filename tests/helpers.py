@@ -1,0 +1,150 @@
+"""Shared assertions, seeded random states and independent reference models for the tests.
+
+Nothing here calls the code under test to produce a reference value: the references are
+the paper's analytic two-link model, Pinocchio's own ``rnea``/``crba``/``aba`` called
+directly, and finite differences.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+# The paper's two-link arm (Section V), as written in robots/two_link.urdf.
+M1 = 0.5
+M2 = 0.5
+R1 = 1.0
+R2 = 0.8
+G = 9.81
+VISCOUS = np.array([0.6, 0.4])
+COULOMB = np.array([1.2, 0.8])
+
+
+def rng_for(seed: int) -> np.random.Generator:
+    """A seeded generator (one per test, so tests do not depend on their order)."""
+    return np.random.default_rng(seed)
+
+
+def random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray:
+    """A configuration drawn independently of ``Robot.random_configuration``.
+
+    Joint coordinates are uniform in the finite limits (``[-π, π]`` where unlimited) and
+    mapped to ``q`` with ``pinocchio.integrate`` from the neutral configuration, so
+    continuous joints (``nq = 2``, ``nv = 1``) get a unit ``(cos θ, sin θ)``.
+    """
+    x = np.empty(model.nv)
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if jm.nv == 0:
+            continue
+        lo = np.full(jm.nv, -np.pi)
+        hi = np.full(jm.nv, np.pi)
+        if jm.nq == jm.nv:
+            lo_m = model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+            hi_m = model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+            ok = np.isfinite(lo_m) & np.isfinite(hi_m) & (hi_m > lo_m) & (hi_m - lo_m < 1e3)
+            lo = np.where(ok, lo_m, lo)
+            hi = np.where(ok, hi_m, hi)
+        x[jm.idx_v : jm.idx_v + jm.nv] = rng.uniform(lo, hi)
+    return pin.integrate(model, pin.neutral(model), x)
+
+
+def random_state(model: pin.Model, rng: np.random.Generator, scale: float = 1.0):
+    """A random ``(q, v, a)``; ``v`` and ``a`` standard normal times ``scale``."""
+    q = random_configuration(model, rng)
+    v = scale * rng.standard_normal(model.nv)
+    a = scale * rng.standard_normal(model.nv)
+    return q, v, a
+
+
+def random_states(model: pin.Model, seed: int, n: int = 8, scale: float = 1.0):
+    """``n`` random states from ``seed``."""
+    rng = rng_for(seed)
+    return [random_state(model, rng, scale) for _ in range(n)]
+
+
+def rnea_plus_friction(model: pin.Model, q, v, a) -> np.ndarray:
+    """Pinocchio's RNEA plus URDF friction: the reference torque of the regressor identity."""
+    data = model.createData()
+    tau = pin.rnea(model, data, q, v, a)
+    return np.asarray(tau) + model.damping * v + model.friction * np.sign(v)
+
+
+def mass_matrix_ref(model: pin.Model, q) -> np.ndarray:
+    """Full symmetric ``M(q)`` from ``crba`` (upper triangle mirrored)."""
+    data = model.createData()
+    M = np.array(pin.crba(model, data, q))
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def assert_close(actual, expected, atol: float, rtol: float = 0.0, what: str = "") -> None:
+    """``np.testing.assert_allclose`` with a scale-aware default message."""
+    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=atol, err_msg=what)
+
+
+def assert_rel_close(actual, expected, tol: float, what: str = "") -> None:
+    """``‖actual − expected‖ ≤ tol · max(1, ‖expected‖)``."""
+    actual = np.asarray(actual, float)
+    expected = np.asarray(expected, float)
+    err = np.linalg.norm(actual - expected)
+    scale = max(1.0, float(np.linalg.norm(expected)))
+    assert err <= tol * scale, f"{what}: error {err:.3g} > {tol:g}·{scale:.3g}"
+
+
+def randomize_inertias(robot, rng: np.random.Generator):
+    """A copy of ``robot`` with random (physical) inertias, armature and friction."""
+    out = robot.copy()
+    model = out.model
+    for j in range(1, model.njoints):
+        model.inertias[j] = pin.Inertia.Random()
+    model.armature = rng.uniform(0.01, 0.5, model.nv)
+    model.damping = rng.uniform(0.0, 2.0, model.nv)
+    model.friction = rng.uniform(0.0, 2.0, model.nv)
+    return out
+
+
+def parse_expression(expr: str) -> dict[str, float]:
+    """Parse a readable combination such as ``"a.b + 0.5·c.d - e.f"`` into ``{name: coef}``."""
+    out: dict[str, float] = {}
+    if expr.strip() == "0":
+        return out
+    tokens = expr.replace(" - ", " + -").split(" + ")
+    for tok in tokens:
+        tok = tok.strip()
+        sign = -1.0 if tok.startswith("-") else 1.0
+        tok = tok.lstrip("-").strip()
+        if "·" in tok:
+            coef, name = tok.split("·", 1)
+            c = float(coef)
+        else:
+            c, name = 1.0, tok
+        out[name] = out.get(name, 0.0) + sign * c
+    return out
+
+
+# ------------------------------------------------------------- the paper's two-link arm
+def paper_M(q) -> np.ndarray:
+    """The paper's inertia matrix (Section V)."""
+    c2 = np.cos(q[1])
+    m11 = (M1 + M2) * R1**2 + M2 * R2**2 + 2 * M2 * R1 * R2 * c2
+    m12 = M2 * R2**2 + M2 * R1 * R2 * c2
+    m22 = M2 * R2**2
+    return np.array([[m11, m12], [m12, m22]])
+
+
+def paper_C(q, v) -> np.ndarray:
+    """The paper's Coriolis matrix, ``h = m2 r1 r2 sin q2``."""
+    h = M2 * R1 * R2 * np.sin(q[1])
+    return np.array([[-h * v[1], -h * (v[0] + v[1])], [h * v[0], 0.0]])
+
+
+def paper_G(q, g: float = G) -> np.ndarray:
+    """The paper's gravity vector, corrected (see robots/README.md)."""
+    g2 = M2 * R2 * g * np.cos(q[0] + q[1])
+    g1 = (M1 + M2) * R1 * g * np.cos(q[0]) + g2
+    return np.array([g1, g2])
+
+
+def paper_F(v) -> np.ndarray:
+    """Friction of robots/two_link.urdf: viscous plus Coulomb."""
+    return VISCOUS * v + COULOMB * np.sign(v)
