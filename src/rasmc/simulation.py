@@ -63,6 +63,11 @@ class Plant:
         noise_q: Standard deviation of the position measurement noise [rad] (0: none).
         noise_v: Standard deviation of the velocity measurement noise [rad/s].
         noise_seed: Seed of the measurement noise.
+        coulomb_smoothing: ``0`` (default) for the paper's ``ξ sgn(q̇)``; a velocity
+            ``ε > 0`` [rad/s] for ``ξ tanh(q̇/ε)``. The sign form is discontinuous at
+            ``q̇ = 0``: a round-off velocity switches on the full Coulomb torque, and a
+            resting joint chatters about zero velocity (amplitude ~ ``h ξ / M``) instead
+            of sticking.
     """
 
     robot: Robot
@@ -72,6 +77,7 @@ class Plant:
     noise_q: float = 0.0
     noise_v: float = 0.0
     noise_seed: int = 0
+    coulomb_smoothing: float = 0.0
 
     def __post_init__(self) -> None:
         if self.disturbance is None:
@@ -90,6 +96,10 @@ class Plant:
                 )
         if self.noise_q < 0 or self.noise_v < 0:
             raise ConfigurationError("Measurement noise standard deviations must be >= 0.")
+        if not self.coulomb_smoothing >= 0:
+            raise ConfigurationError(
+                f"coulomb_smoothing must be >= 0 [rad/s] (0: sgn); got {self.coulomb_smoothing}."
+            )
 
     def robot_at(self, t: float) -> Robot:
         """The plant's model in force at time ``t``."""
@@ -124,13 +134,14 @@ class Plant:
             "noise_q": self.noise_q,
             "noise_v": self.noise_v,
             "noise_seed": self.noise_seed,
+            "coulomb_smoothing": self.coulomb_smoothing,
         }
 
 
 class _Dynamics:
     """The plant's right-hand side with a held torque, for one model."""
 
-    def __init__(self, robot: Robot, disturbance: Disturbance) -> None:
+    def __init__(self, robot: Robot, disturbance: Disturbance, smoothing: float = 0.0) -> None:
         self.model = robot.model
         self.data = robot.model.createData()
         self.damping = np.array(robot.model.damping)
@@ -138,13 +149,15 @@ class _Dynamics:
         self.disturbance = disturbance
         self.continuous = robot.has_continuous_joints
         self.q0 = pin.neutral(robot.model)
+        self.smoothing = float(smoothing)
 
     def coords(self, q):
         return pin.difference(self.model, self.q0, q) if self.continuous else q
 
     def accel(self, t, q, v, tau):
         d = self.disturbance(t, self.coords(q), v)
-        friction = self.damping * v + self.coulomb * np.sign(v)
+        slip = np.tanh(v / self.smoothing) if self.smoothing else np.sign(v)
+        friction = self.damping * v + self.coulomb * slip
         return pin.aba(self.model, self.data, q, v, tau + d - friction)
 
     def step(self, integrator: str, t, q, v, tau, h):
@@ -307,7 +320,7 @@ def simulate(
 
     def dynamics_of(robot: Robot) -> _Dynamics:
         if id(robot) not in dyn_cache:
-            dyn_cache[id(robot)] = _Dynamics(robot, plant.disturbance)
+            dyn_cache[id(robot)] = _Dynamics(robot, plant.disturbance, plant.coulomb_smoothing)
         return dyn_cache[id(robot)]
 
     meta = {

@@ -1,0 +1,398 @@
+"""The paper's controller: its law against a hand computation, its parameters' validation,
+and closed-loop properties (Lyapunov decrease, boundary layer, computed-torque comparison).
+"""
+
+from __future__ import annotations
+
+import gc
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import rasmc
+from rasmc.controllers import (
+    ComputedTorque,
+    Controller,
+    DisturbanceBound,
+    NominalCoriolisBound,
+    PaperTwoLinkCoriolisBound,
+    RobustAdaptiveSMC,
+)
+from rasmc.exceptions import ConfigurationError, RasmcError, ShapeError
+from rasmc.paper import computed_torque_baseline, paper_controller, paper_partition, paper_plant
+from rasmc.simulation import Plant, simulate
+from rasmc.trajectories import Constant, Sinusoid
+
+Q0 = np.deg2rad([60.0, -60.0])
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return rasmc.load_robot("two_link")
+
+
+# ----------------------------------------------------------------- the law itself
+def _paper_M_C_G(q, v):
+    """The paper's analytic two-link model (corrected G), independent of Pinocchio."""
+    m1 = m2 = 0.5
+    r1, r2, g = 1.0, 0.8, 9.81
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    M = np.array(
+        [
+            [
+                (m1 + m2) * r1**2 + m2 * r2**2 + 2 * m2 * r1 * r2 * c2,
+                m2 * r2**2 + m2 * r1 * r2 * c2,
+            ],
+            [m2 * r2**2 + m2 * r1 * r2 * c2, m2 * r2**2],
+        ]
+    )
+    h = m2 * r1 * r2 * s2
+    C = np.array([[-h * v[1], -h * (v[0] + v[1])], [h * v[0], 0.0]])
+    G = np.array(
+        [
+            (m1 + m2) * r1 * g * np.cos(q[0]) + m2 * r2 * g * np.cos(q[0] + q[1]),
+            m2 * r2 * g * np.cos(q[0] + q[1]),
+        ]
+    )
+    return M, C, G
+
+
+def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d3=0.0):
+    """Eqs. (10)-(12)/(23)-(25) written out for the two-link arm with the paper's α, β, γ."""
+    c, delta, A = 3.0, 2.0, np.array([0.3, 0.3, 0.5, 0.5])
+    th_R = np.array([0.5, 0.5, 1.0, 1.0])
+    e, ed = q - q_d, v - v_d
+    S = ed + c * e
+    ar = a_d - c * ed
+    g = 9.81
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    # Y_E = ∂(M a_r + C v + G)/∂(α, β, γ) of the analytic model with r1 = 1:
+    # M11 = α + β + 2γ cos q2, M12 = β + γ cos q2, M22 = β, h = γ sin q2,
+    # G1 = α g cos q1 + γ g cos(q1 + q2), G2 = γ g cos(q1 + q2).
+    g12 = g * np.cos(q[0] + q[1])
+    Y_E = np.array(
+        [
+            [
+                ar[0] + g * np.cos(q[0]),
+                ar[0] + ar[1],
+                2 * c2 * ar[0] + c2 * ar[1] - s2 * (2 * v[0] * v[1] + v[1] ** 2) + g12,
+            ],
+            [0.0, ar[0] + ar[1], c2 * ar[0] + s2 * v[0] ** 2 + g12],
+        ]
+    )
+    Y_R = np.array([[v[0], 0, np.sign(v[0]), 0], [0, v[1], 0, np.sign(v[1])]])
+    if phi is None:
+        sw, Sa = np.sign(S), S
+    else:
+        sw = np.clip(S / phi, -1, 1)
+        Sa = S - phi * sw
+    F = np.array([[abs(v[1]), abs(v[0] + v[1])], [abs(v[0]), 0.0]])
+    k = np.abs(Y_R) @ A + F @ np.abs(Sa) + d1 + d3 * np.abs(v) + delta
+    tau = Y_E @ theta_E + Y_R @ th_R - k * sw
+    rate = -0.05 * Y_E.T @ Sa
+    return tau, rate, S, k
+
+
+def test_hand_regressor_matches_analytic_model():
+    """The hand law's feed-forward is M a + C v + G + F̂ when e = 0 (independent check)."""
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v, a = rng.uniform(-2, 2, 2), rng.normal(size=2), rng.normal(size=2)
+        M, C, G = _paper_M_C_G(q, v)
+        # e = 0, ė = 0 -> S = 0 and a_r = a; a huge φ makes sat(S/φ) = 0: feed-forward only
+        tau_ff, *_ = _hand_law(q, v, q, v, a, np.array([1.0, 0.32, 0.4]), phi=1e9)
+        expected = M @ a + C @ v + G + 0.5 * v + 1.0 * np.sign(v)
+        assert np.allclose(tau_ff, expected, atol=1e-10)
+
+
+@pytest.mark.parametrize("phi", [None, 0.5])
+def test_controller_law_matches_hand_computation(phi):
+    rng = np.random.default_rng(11)
+    ctrl = paper_controller(1, phi=phi)
+    theta = np.array([0.72, 0.25, 0.32])
+    t = 0.0
+    for _ in range(6):
+        q, v = rng.uniform(-1.5, 1.5, 2), rng.normal(size=2)
+        q_d, v_d, a_d = rng.uniform(-1, 1, 2), rng.normal(size=2), rng.normal(size=2)
+        tau = ctrl.compute_torque(t, q, v, q_d, v_d, a_d)
+        tau_h, rate_h, S_h, k_h = _hand_law(q, v, q_d, v_d, a_d, theta, phi)
+        assert np.allclose(ctrl.last_step.S, S_h, atol=1e-12)
+        assert np.allclose(ctrl.last_step.gain, k_h, atol=1e-10)
+        assert np.allclose(tau, tau_h, atol=1e-9)
+        assert np.allclose(ctrl.last_step.theta_hat, theta, atol=1e-12)
+        # forward-Euler update of eq. (12)/(25) over the next interval
+        theta = theta + 1e-3 * rate_h
+        t += 1e-3
+
+
+def test_adaptation_stops_inside_boundary_layer():
+    ctrl = paper_controller(1, phi=0.5)
+    q = np.array([0.1, 0.2])
+    v = np.array([0.05, -0.02])  # S = v + 3 q = (0.35, 0.58) -> s1 inside, s2 outside
+    ctrl.compute_torque(0.0, q, v, np.zeros(2), np.zeros(2), np.zeros(2))
+    ctrl.compute_torque(1e-3, q, v, np.zeros(2), np.zeros(2), np.zeros(2))
+    moved = ctrl.theta_hat - np.array([0.72, 0.25, 0.32])
+    assert np.linalg.norm(moved) > 0
+    ctrl.reset()
+    v = np.array([0.05, -0.3])  # S = (0.35, 0.3): both inside -> S_phi = 0
+    for k in range(5):
+        ctrl.compute_torque(k * 1e-3, q, v, np.zeros(2), np.zeros(2), np.zeros(2))
+    assert np.array_equal(ctrl.theta_hat, np.array([0.72, 0.25, 0.32]))
+
+
+def test_disturbance_bound_enters_gain_and_switches_in_time():
+    ctrl = paper_controller(2, phi=0.5)
+    q, v = np.array([0.3, -0.2]), np.array([0.4, -0.7])
+    ctrl.compute_torque(1.0, q, v, np.zeros(2), np.zeros(2), np.zeros(2))
+    k_before = ctrl.last_step.gain.copy()
+    ctrl.compute_torque(3.5, q, v, np.zeros(2), np.zeros(2), np.zeros(2))
+    k_after = ctrl.last_step.gain
+    ref = paper_controller(1, phi=0.5)
+    ref.compute_torque(1.0, q, v, np.zeros(2), np.zeros(2), np.zeros(2))
+    assert np.allclose(k_before - ref.last_step.gain, 1.0)  # d1 = 1
+    assert np.allclose(k_after - k_before, 0.5 * np.abs(v), atol=1e-12)  # d3 = 0.5 after 3 s
+
+
+def test_paper_coriolis_bound_dominates_true_coriolis(two_link):
+    rng = np.random.default_rng(5)
+    bound = PaperTwoLinkCoriolisBound(1.0)
+    for _ in range(200):
+        q, v = rng.uniform(-np.pi, np.pi, 2), rng.normal(scale=3, size=2)
+        assert np.all(np.abs(two_link.coriolis_matrix(q, v)) <= bound(q, v) + 1e-12)
+
+
+def test_nominal_coriolis_bound_scales_nominal_matrix(two_link):
+    b = NominalCoriolisBound(two_link, margin=0.5)
+    q, v = np.array([0.3, 0.9]), np.array([1.0, -2.0])
+    assert np.allclose(b(q, v), 1.5 * np.abs(two_link.coriolis_matrix(q, v)))
+
+
+# ----------------------------------------------------------------- validation
+def _make(**overrides):
+    kw = dict(c=3.0, gamma=0.05, delta=2.0, theta_hat_E0=[0.72, 0.25, 0.32], phi=0.5)
+    kw.update(overrides)
+    return RobustAdaptiveSMC(paper_partition(), **kw)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "exc", "match"),
+    [
+        (
+            {"c": -1.0},
+            ConfigurationError,
+            r"c \(the sliding-surface gains C_s\) must be finite and positive",
+        ),
+        ({"c": [3.0, 0.0]}, ConfigurationError, "positive"),
+        ({"delta": 0.0}, ConfigurationError, r"delta .* must be finite and positive"),
+        ({"phi": -0.5}, ConfigurationError, r"phi \(boundary layer\) must be finite and positive"),
+        ({"gamma": [[1, 2, 0], [2, 1, 0], [0, 0, 1]]}, ConfigurationError, "positive definite"),
+        ({"gamma": [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]}, ConfigurationError, "symmetric"),
+        ({"gamma": -0.05}, ConfigurationError, "positive definite"),
+        ({"gamma": np.eye(2)}, ShapeError, r"Gamma must be a scalar, a vector \(3,\)"),
+        (
+            {"theta_hat_E0": [1.0, 2.0]},
+            ShapeError,
+            r"estimated group \['alpha', 'beta', 'gamma'\] has 3",
+        ),
+        ({"c": [1.0, 2.0, 3.0]}, ShapeError, r"shape \(2,\)"),
+        ({"theta_hat_E0": [np.nan, 0, 0]}, ConfigurationError, "finite"),
+    ],
+)
+def test_bad_parameters_raise_project_errors(overrides, exc, match):
+    with pytest.raises(exc, match=match) as info:
+        _make(**overrides)
+    assert isinstance(info.value, RasmcError)
+    assert isinstance(info.value, ValueError)
+
+
+def test_bad_bounds_and_gains_of_baselines():
+    robot = rasmc.load_robot("two_link")
+    with pytest.raises(ConfigurationError, match="kp must be finite and positive"):
+        ComputedTorque(robot, kp=-1.0)
+    with pytest.raises(ConfigurationError, match="eta_bar"):
+        PaperTwoLinkCoriolisBound(-1.0)
+    with pytest.raises(ConfigurationError, match=r"d1 of segment 0 must be finite and >= 0"):
+        DisturbanceBound([(0.0, -1.0, 0.0, 0.0)], nv=2)
+    with pytest.raises(ConfigurationError, match="increasing times"):
+        DisturbanceBound([(1.0, 0, 0, 0), (0.5, 0, 0, 0)], nv=2)
+
+
+# ---------------------------------------------------------------- closed loop
+@pytest.fixture(scope="module")
+def example_runs():
+    from rasmc.paper import run_example
+
+    return {ex: run_example(ex, figures=False) for ex in (1, 2)}
+
+
+@pytest.mark.parametrize("example", [1, 2])
+def test_examples_enter_and_stay_in_boundary_layer(example_runs, example):
+    """After the reaching phase |s_i| <= φ_i, and |e_i| <= φ_i / c_i in the tail.
+
+    Tolerance: 2 % of φ for the sampled controller (1 kHz, zero-order hold): between two
+    samples s can move by about |ṡ| T, a few 1e-3 here.
+    """
+    run = example_runs[example]
+    res = run.result
+    phi, c = 0.5, 3.0
+    t_reach = res.reaching_time(phi, tolerance=0.02)
+    assert t_reach < 3.0, f"did not reach the layer early enough: {t_reach}"
+    after = res.t >= t_reach
+    assert np.all(np.abs(res.S[after]) <= phi * 1.02)
+    tail = res.t >= 4.0
+    assert np.all(np.abs(res.e[tail]) <= phi / c * 1.02)
+    # θ̂ stays bounded (within a factor of a few of the true values) and finite
+    assert np.all(np.isfinite(res.theta_hat))
+    assert np.all(np.abs(res.theta_hat) <= 5 * np.abs(res.theta_true) + 1.0)
+    # the reproduced precision is of the paper's order of magnitude (within 0.2 rad)
+    assert np.all(np.array(run.metrics["precision"]) < 0.2)
+
+
+def test_lyapunov_decreases_in_sign_form():
+    """Sign form, T = 1e-4 s: eq. (22), V̇ ≤ −Σ δ_i |s_i|, checked on the logged V.
+
+    Discretisation error stated: (1) over the reaching phase the logged decrease of V is
+    at least the integral that eq. (22) guarantees; (2) on steps where no s_i and no q̇_i
+    changes sign (the discontinuities of sgn), ΔV ≤ −Σ δ|s_i| T + 0.02 T; (3) on the
+    surface, where sgn chatters, V may rise by O(T²) per step: at most 1e-5.
+    """
+    ctrl = paper_controller(1, phi=None)
+    res = simulate(
+        ctrl,
+        paper_plant(1),
+        Constant([0, 0]),
+        0.8,
+        q0=Q0,
+        v0=np.zeros(2),
+        control_period=1e-4,
+        substeps=1,
+    )
+    T = 1e-4
+    V, S, t = res.V, res.S, res.t
+    rate = 2.0 * np.sum(np.abs(S), axis=1)  # Σ δ_i |s_i|
+    k_star = int(np.argmax(np.any(np.abs(S) < 0.01, axis=1)))  # first s_i reaches S = 0
+    assert 0.03 < t[k_star] < 0.5
+    assert np.all(np.diff(V[: k_star + 1]) < 0), "V must decrease strictly while reaching"
+    guaranteed = np.trapezoid(rate[: k_star + 1], t[: k_star + 1])
+    assert V[0] - V[k_star] >= guaranteed
+    dV = np.diff(V)
+    smooth = ~(
+        np.any(np.sign(S[:-1]) != np.sign(S[1:]), axis=1)
+        | np.any(np.sign(res.v[:-1]) != np.sign(res.v[1:]), axis=1)
+    )
+    assert smooth.sum() > 1000
+    assert np.all(dV[smooth] <= -rate[:-1][smooth] * T + 0.02 * T)
+    assert np.max(dV) <= 1e-5
+    assert V[-1] < V[k_star]
+
+
+def test_boundary_layer_lyapunov_eq26_non_increasing(example_runs):
+    """Eq. (27): V_φ = ½ S_φᵀ M S_φ + ½ θ̃ᵀΓ⁻¹θ̃ never rises by more than O(T²) per step."""
+    res = example_runs[1].result
+    assert np.max(np.diff(res.V_phi)) <= 1e-4
+    assert res.V_phi[-1] < 0.2 * res.V_phi[0]
+
+
+def test_computed_torque_exact_model_tracks_to_round_off(two_link):
+    """Exact model, no disturbance: regulation at a pose is exact to round-off; a moving
+    reference is tracked up to the zero-order-hold error, which shrinks ~linearly with T.
+    The plant has viscous friction only: with Coulomb's sgn(q̇), a round-off velocity
+    switches the full friction torque on (see Plant.coulomb_smoothing)."""
+    robot = two_link.with_friction(friction=[0.0, 0.0])
+    ct = ComputedTorque(robot, kp=9.0, kd=6.0)
+    res = simulate(ct, Plant(robot.copy()), Constant([0.4, -0.3]), 2.0)
+    assert np.max(np.abs(res.e)) < 1e-12
+    ref = Sinusoid([0.2, -0.1], [0.5, 0.4], [0.5, 0.7])
+    errs = []
+    for T, sub in [(1e-3, 10), (1e-4, 1)]:
+        r = simulate(
+            ComputedTorque(robot, kp=9.0, kd=6.0),
+            Plant(robot.copy()),
+            ref,
+            2.0,
+            control_period=T,
+            substeps=sub,
+        )
+        errs.append(np.max(np.abs(r.e)))
+    assert errs[0] < 2e-3
+    assert errs[1] < errs[0] / 7
+
+
+def test_adaptive_beats_computed_torque_with_wrong_model(example_runs):
+    ct = simulate(
+        computed_torque_baseline(1, exact=False),
+        paper_plant(1),
+        Constant([0, 0]),
+        6.0,
+        q0=Q0,
+        v0=np.zeros(2),
+    )
+    ours = example_runs[1].result
+    e_ct = np.max(np.abs(ct.e[ct.t >= 5.0]), axis=0)
+    e_ours = np.max(np.abs(ours.e[ours.t >= 5.0]), axis=0)
+    assert np.all(e_ct > 0.1), "computed torque with the paper's wrong estimates must not track"
+    assert np.all(e_ours < 0.5 * e_ct)
+
+
+def _reachable(root, limit=200_000):
+    seen, stack = {}, [root]
+    while stack and len(seen) < limit:
+        obj = stack.pop()
+        if id(obj) in seen or isinstance(obj, (type, type(gc))):
+            continue
+        seen[id(obj)] = obj
+        stack.extend(gc.get_referents(obj))
+    return seen
+
+
+def test_controller_cannot_see_plant_with_unknown_payload(two_link):
+    """A 0.3 kg load at the tip that the nominal model lacks: still into the layer."""
+    plant_robot = two_link.copy()
+    j2 = plant_robot.model.getJointId("joint2")
+    plant_robot.model.inertias[j2] = plant_robot.model.inertias[j2] + pin.Inertia(
+        0.3, np.array([0.8, 0.0, 0.0]), np.zeros((3, 3))
+    )
+    plant = Plant(plant_robot)
+    ctrl = paper_controller(1)
+    res = simulate(ctrl, plant, Constant([0, 0]), 8.0, q0=Q0, v0=np.zeros(2))
+    # the true α, β, γ of the loaded arm: (m1 + m2') r1², m2' r2², m2' r1 r2 with m2' = 0.8
+    assert np.allclose(res.theta_true[-1], [1.3, 0.512, 0.64], atol=1e-9)
+    t_reach = res.reaching_time(0.5, tolerance=0.02)
+    assert t_reach < 6.0  # slower than without the load (about 1.9 s): more inertia to adapt to
+    assert np.all(np.abs(res.S[res.t >= t_reach]) <= 0.51)
+    reach = _reachable(ctrl)
+    for obj in (plant, plant_robot, plant_robot.model, plant_robot.data):
+        assert id(obj) not in reach
+    assert ctrl.robot.model.inertias[j2].mass == pytest.approx(0.5)
+
+
+class _ZeroTorque(Controller):
+    name = "zero"
+
+    def compute_torque(self, t, q, v, q_d, v_d, a_d):
+        return np.zeros(self.robot.nv)
+
+
+def test_rk4_order_on_uncontrolled_swing(two_link):
+    """Halving the RK4 step divides the error of a frictionless swing by ~16 (order 4)."""
+    robot = two_link.with_friction(damping=[0, 0], friction=[0, 0])
+    ref = Constant([0.0, 0.0])
+
+    def final_state(substeps):
+        r = simulate(
+            _ZeroTorque(robot),
+            Plant(robot.copy()),
+            ref,
+            1.0,
+            q0=[0.3, 0.5],
+            v0=[0.0, 0.0],
+            control_period=0.05,
+            substeps=substeps,
+        )
+        return np.concatenate([r.q[-1], r.v[-1]])
+
+    exact = final_state(256)
+    e1 = np.linalg.norm(final_state(4) - exact)
+    e2 = np.linalg.norm(final_state(8) - exact)
+    assert 12.0 < e1 / e2 < 20.0, e1 / e2

@@ -1,0 +1,269 @@
+"""The simulator and its result: logging semantics, manifold integration, errors, files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import rasmc
+from rasmc.controllers import ComputedTorque, Controller
+from rasmc.disturbances import (
+    ConstantDisturbance,
+    MultisineDisturbance,
+    SinusoidalDisturbance,
+    ViscousDisturbance,
+    disturbance_from_dict,
+    paper_example2,
+)
+from rasmc.exceptions import (
+    ConfigurationError,
+    DivergenceError,
+    ResultFormatError,
+    ShapeError,
+    SimulationInterrupted,
+)
+from rasmc.paper import paper_controller, paper_plant
+from rasmc.results import ARRAY_FIELDS, SimulationResult
+from rasmc.simulation import Plant, PlantEvent, simulate
+from rasmc.trajectories import Constant, Sinusoid
+
+Q0 = np.deg2rad([60.0, -60.0])
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return simulate(paper_controller(2), paper_plant(2), Constant([0, 0]), 1.0, q0=Q0, v0=[0, 0])
+
+
+def test_each_row_is_what_the_controller_saw_and_did(short_run):
+    """Replaying the logged measured state and reference through a fresh controller
+    reproduces the logged torque and estimate, row by row."""
+    res = short_run
+    ctrl = paper_controller(2)
+    for k in range(res.n_steps):
+        tau = ctrl.compute_torque(
+            res.t[k], res.q_measured[k], res.v_measured[k], res.q_d[k], res.v_d[k], res.a_d[k]
+        )
+        assert np.allclose(tau, res.tau[k], atol=1e-12)
+        assert np.allclose(ctrl.last_step.theta_hat, res.theta_hat[k], atol=1e-12)
+        assert np.allclose(ctrl.last_step.S, res.S[k], atol=1e-12)
+
+
+def test_logged_disturbance_is_the_paper_example2(short_run):
+    res = short_run
+    expected = 0.5 * np.sin(0.25 * res.t)[:, None] + np.where(res.t[:, None] >= 3.0, 0.5 * res.v, 0)
+    assert np.allclose(res.disturbance, expected, atol=1e-14)
+    assert res.n_steps == 1001 and res.t[-1] == pytest.approx(1.0)
+
+
+def test_result_save_load_round_trip(short_run, tmp_path):
+    short_run.save(tmp_path / "run")
+    with np.load(tmp_path / "run" / "result.npz") as data:
+        assert set(ARRAY_FIELDS) <= set(data.files)
+    scenario = json.loads((tmp_path / "run" / "scenario.json").read_text())
+    plant = scenario["scenario"]["plant"]["robot"]
+    assert plant["viscous"] == [0.6, 0.4] and plant["coulomb"] == [1.2, 0.8]
+    back = SimulationResult.load(tmp_path / "run")
+    assert back == short_run
+    assert back.metrics() == short_run.metrics()
+
+
+def test_load_rejects_folders_that_are_not_results(tmp_path):
+    with pytest.raises(ResultFormatError, match=r"missing \['result.npz', 'scenario.json'\]"):
+        SimulationResult.load(tmp_path)
+
+
+def test_metrics_against_hand_computation(short_run):
+    res = short_run
+    m = res.metrics(0.5, 1.0)
+    w = (res.t >= 0.5 - 1e-12) & (res.t <= 1.0 + 1e-12)
+    assert m["max_abs_error"] == pytest.approx(list(np.abs(res.e[w]).max(axis=0)))
+    tv = [
+        sum(abs(res.tau[k + 1, i] - res.tau[k, i]) for k in np.flatnonzero(w)[:-1])
+        for i in range(2)
+    ]
+    assert m["chattering"] == pytest.approx(tv)
+    with pytest.raises(ResultFormatError, match="holds no sample"):
+        res.metrics(5.0, 6.0)
+
+
+def test_continuous_joints_nq_ne_nv():
+    """double_pendulum_continuous (nq = 4, nv = 2): manifold integration and errors."""
+    robot = rasmc.load_robot("double_pendulum_continuous")
+    assert robot.nq == 4 and robot.nv == 2
+    ref = Sinusoid([0.3, -0.2], [0.4, 0.3], [0.5, 0.4])
+    ct = ComputedTorque(robot, kp=25.0, kd=10.0)
+    res = simulate(ct, Plant(robot.copy()), ref, 2.0, q0=[0.5, 0.0], v0=[0.0, 0.0])
+    # every configuration stays on the unit circles
+    cs = res.q.reshape(-1, 2, 2)
+    assert np.allclose(np.linalg.norm(cs, axis=2), 1.0, atol=1e-9)
+    # the logged error is the manifold difference, and it converges
+    k = res.n_steps - 1
+    assert np.allclose(res.e[k], pin.difference(robot.model, res.q_d[k], res.q[k]), atol=1e-12)
+    assert np.max(np.abs(res.e[res.t > 1.5])) < 5e-3  # the 1 kHz zero-order-hold error
+
+
+def test_rk4_matches_fine_reference_on_continuous_joints():
+    robot = rasmc.load_robot("double_pendulum_continuous")
+
+    class Zero(Controller):
+        def compute_torque(self, t, q, v, q_d, v_d, a_d):
+            return np.zeros(2)
+
+    def final(sub):
+        r = simulate(
+            Zero(robot),
+            Plant(robot.copy()),
+            Constant([0, 0]),
+            0.5,
+            q0=[1.0, 0.5],
+            v0=[0, 0],
+            control_period=0.05,
+            substeps=sub,
+        )
+        return robot.coordinates(r.q[-1])
+
+    ref = final(256)
+    assert 12 < np.linalg.norm(final(4) - ref) / np.linalg.norm(final(8) - ref) < 20
+
+
+class _Unstable(Controller):
+    def compute_torque(self, t, q, v, q_d, v_d, a_d):
+        return 500.0 * np.asarray(v) + 50.0 * np.sign(v + 1e-9)
+
+
+def test_divergence_raises_with_partial_result(tmp_path):
+    robot = rasmc.load_robot("two_link")
+    plant = Plant(robot.copy(), saturate=False)
+    with pytest.raises(
+        DivergenceError, match=r"diverged at t = .* joint '\w+' reached \|v\|"
+    ) as info:
+        simulate(
+            _Unstable(robot),
+            plant,
+            Constant([0, 0]),
+            5.0,
+            q0=[0.1, 0.1],
+            v0=[0.1, 0.1],
+            save_to=tmp_path / "div",
+        )
+    partial = info.value.partial
+    assert partial is not None and not partial.completed
+    assert 1 < partial.n_steps < 5001
+    saved = SimulationResult.load(tmp_path / "div")
+    assert saved.n_steps == partial.n_steps and saved.info["reason"] == "diverged"
+
+
+def test_interrupt_keeps_partial_result(tmp_path):
+    def stop_at_half(fraction):
+        if fraction >= 0.5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SimulationInterrupted, match="partial result is saved") as info:
+        simulate(
+            paper_controller(1),
+            paper_plant(1),
+            Constant([0, 0]),
+            2.0,
+            q0=Q0,
+            v0=[0, 0],
+            progress=stop_at_half,
+            save_to=tmp_path / "int",
+        )
+    saved = SimulationResult.load(tmp_path / "int")
+    assert not saved.completed and 900 < saved.n_steps < 1100
+    assert np.array_equal(saved.tau, info.value.partial.tau)
+
+
+def test_saturation_is_applied_and_recorded():
+    robot = rasmc.load_robot("two_link")
+    weak = robot.copy()
+    weak.model.effortLimit = np.array([5.0, 5.0])
+    res = simulate(paper_controller(1), Plant(weak), Constant([0, 0]), 0.5, q0=Q0, v0=[0, 0])
+    assert np.any(res.saturated)
+    assert np.all(np.abs(res.tau_applied) <= 5.0 + 1e-12)
+    assert np.array_equal(res.saturated, np.abs(res.tau) > 5.0)
+
+
+def test_position_limit_crossing_is_recorded():
+    robot = rasmc.load_robot("two_link")
+    tight = robot.copy()
+    tight.model.upperPositionLimit = np.array([0.5, 3.0])
+    res = simulate(paper_controller(1), Plant(tight), Constant([0, 0]), 0.3, q0=Q0, v0=[0, 0])
+    assert np.array_equal(res.limit_violation[:, 0], res.q[:, 0] > 0.5 + 1e-9)
+    assert res.limit_violation[0, 0]
+
+
+def test_payload_event_switches_plant_model():
+    robot = rasmc.load_robot("two_link")
+    loaded = robot.copy()
+    j2 = loaded.model.getJointId("joint2")
+    loaded.model.inertias[j2] = loaded.model.inertias[j2] + pin.Inertia(
+        0.3, np.array([0.8, 0, 0]), np.zeros((3, 3))
+    )
+    plant = Plant(robot.copy(), events=[PlantEvent(0.5, loaded, "pick up")])
+    res = simulate(paper_controller(1), plant, Constant([0, 0]), 1.0, q0=Q0, v0=[0, 0])
+    before, after = res.theta_true[res.t < 0.5], res.theta_true[res.t >= 0.5]
+    assert np.allclose(before, [1.0, 0.32, 0.4]) and np.allclose(after, [1.3, 0.512, 0.64])
+    assert res.info["events"][0]["t"] == pytest.approx(0.5)
+
+
+def test_measurement_noise_is_seeded():
+    robot = rasmc.load_robot("two_link")
+    runs = [
+        simulate(
+            paper_controller(1),
+            Plant(robot.copy(), noise_q=1e-3, noise_v=1e-2, noise_seed=s),
+            Constant([0, 0]),
+            0.2,
+            q0=Q0,
+            v0=[0, 0],
+        )
+        for s in (7, 7, 8)
+    ]
+    assert np.array_equal(runs[0].q_measured, runs[1].q_measured)
+    assert not np.array_equal(runs[0].q_measured, runs[2].q_measured)
+    noise = runs[0].q_measured - runs[0].q
+    assert 0.5e-3 < noise.std() < 2e-3
+
+
+def test_disturbance_models_and_round_trip():
+    q, v = np.array([0.1, 0.2]), np.array([0.3, -0.4])
+    d = paper_example2()
+    assert np.allclose(d(1.0, q, v), 0.5 * np.sin(0.25))
+    assert np.allclose(d(4.0, q, v), 0.5 * np.sin(1.0) + 0.5 * v)
+    total = (
+        ConstantDisturbance([1, 2], 2)
+        + SinusoidalDisturbance(1.0, 2.0, 2)
+        + ViscousDisturbance(0.1, 2)
+    )
+    assert np.allclose(total(0.3, q, v), [1, 2] + np.sin(0.6) + 0.1 * v)
+    ms = MultisineDisturbance([0.5, 1.0], 2, seed=3)
+    ts = np.linspace(0, 20, 2001)
+    peak = np.max(np.abs([ms(t, q, v) for t in ts]), axis=0)
+    assert np.all(peak <= [0.5, 1.0]) and np.all(peak > 0.2)
+    for model in (d, total, ms):
+        back = disturbance_from_dict(json.loads(json.dumps(model.to_dict())))
+        assert np.allclose(back(2.5, q, v), model(2.5, q, v))
+    with pytest.raises(ConfigurationError, match="Unknown disturbance type 'wind'"):
+        disturbance_from_dict({"type": "wind"})
+
+
+def test_bad_simulation_inputs():
+    robot = rasmc.load_robot("two_link")
+    ctrl, plant, ref = paper_controller(1), Plant(robot.copy()), Constant([0, 0])
+    with pytest.raises(ConfigurationError, match="integrator must be one of"):
+        simulate(ctrl, plant, ref, 1.0, integrator="rk45")
+    with pytest.raises(ConfigurationError, match="duration must be a positive"):
+        simulate(ctrl, plant, ref, -1.0)
+    with pytest.raises(ConfigurationError, match="substeps must be a positive integer"):
+        simulate(ctrl, plant, ref, 1.0, substeps=0)
+    with pytest.raises(ShapeError, match="differ in size"):
+        simulate(ctrl, Plant(rasmc.load_robot("ur5")), ref, 1.0)
+    with pytest.raises(ShapeError, match=r"q0 must have shape \(2,\)"):
+        simulate(ctrl, plant, ref, 1.0, q0=[0, 0, 0])
+    with pytest.raises(ConfigurationError, match="coulomb_smoothing"):
+        Plant(robot.copy(), coulomb_smoothing=-1.0)
