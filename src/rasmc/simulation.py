@@ -160,27 +160,30 @@ class _Dynamics:
         friction = self.damping * v + self.coulomb * slip
         return pin.aba(self.model, self.data, q, v, tau + d - friction)
 
+    def integrate(self, q, dq):
+        """``q ⊕ dq`` (plain addition where the configuration space is a vector space)."""
+        return pin.integrate(self.model, q, dq) if self.continuous else q + dq
+
     def step(self, integrator: str, t, q, v, tau, h):
-        m = self.model
         if integrator == "rk4":
             a1 = self.accel(t, q, v, tau)
             v2 = v + 0.5 * h * a1
-            q2 = pin.integrate(m, q, 0.5 * h * v)
+            q2 = self.integrate(q, 0.5 * h * v)
             a2 = self.accel(t + 0.5 * h, q2, v2, tau)
             v3 = v + 0.5 * h * a2
-            q3 = pin.integrate(m, q, 0.5 * h * v2)
+            q3 = self.integrate(q, 0.5 * h * v2)
             a3 = self.accel(t + 0.5 * h, q3, v3, tau)
             v4 = v + h * a3
-            q4 = pin.integrate(m, q, h * v3)
+            q4 = self.integrate(q, h * v3)
             a4 = self.accel(t + h, q4, v4, tau)
-            q_new = pin.integrate(m, q, (h / 6.0) * (v + 2 * v2 + 2 * v3 + v4))
+            q_new = self.integrate(q, (h / 6.0) * (v + 2 * v2 + 2 * v3 + v4))
             v_new = v + (h / 6.0) * (a1 + 2 * a2 + 2 * a3 + a4)
             return q_new, v_new
         a = self.accel(t, q, v, tau)
         if integrator == "euler":
-            return pin.integrate(m, q, h * v), v + h * a
+            return self.integrate(q, h * v), v + h * a
         v_new = v + h * a  # semi-implicit (symplectic) Euler
-        return pin.integrate(m, q, h * v_new), v_new
+        return self.integrate(q, h * v_new), v_new
 
 
 def _as_configuration(robot: Robot, x, what: str) -> np.ndarray:
