@@ -1,17 +1,50 @@
-"""rasmc: robust adaptive sliding-mode control of URDF manipulators, built on Pinocchio."""
+"""rasmc: robust adaptive sliding-mode control of URDF manipulators, built on Pinocchio.
 
+The main names are re-exported here; each lives in its own module:
+:mod:`rasmc.robot`, :mod:`rasmc.regressor`, :mod:`rasmc.parameters`,
+:mod:`rasmc.controllers`, :mod:`rasmc.simulation`, :mod:`rasmc.results`,
+:mod:`rasmc.trajectories`, :mod:`rasmc.disturbances`, :mod:`rasmc.paper`.
+"""
+
+from rasmc.controllers import ComputedTorque, Controller, RobustAdaptiveSMC
 from rasmc.exceptions import RasmcError
+from rasmc.parameters import (
+    Parameterization,
+    Partition,
+    base_parameters,
+    full_parameters,
+    linear_parameters,
+    paper_two_link_parameters,
+)
+from rasmc.regressor import Regressor
+from rasmc.results import SimulationResult, load_result
 from rasmc.robot import Robot, example_robot_names
 from rasmc.robots import load_robot, project_robot_names, robot_path
+from rasmc.simulation import Plant, PlantEvent, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ComputedTorque",
+    "Controller",
+    "Parameterization",
+    "Partition",
+    "Plant",
+    "PlantEvent",
     "RasmcError",
+    "Regressor",
+    "RobustAdaptiveSMC",
     "Robot",
+    "SimulationResult",
     "__version__",
+    "base_parameters",
     "example_robot_names",
+    "full_parameters",
+    "linear_parameters",
+    "load_result",
     "load_robot",
+    "paper_two_link_parameters",
     "project_robot_names",
     "robot_path",
+    "simulate",
 ]
