@@ -350,8 +350,7 @@ def simulate(
             "wall_time_s": _time.perf_counter() - wall0,
             "events": events_log,
             "steps": n_rows,
-            "representation_residual": {str(k): v[1] for k, v in truth_cache.items()}
-            and max(v[1] for v in truth_cache.values()),
+            "representation_residual": max((v[1] for v in truth_cache.values()), default=0.0),
         }
         res = SimulationResult(
             **{k: a[:n_rows] for k, a in log.items()}, scenario=meta, names=names, info=info
