@@ -393,6 +393,11 @@ class Partition:
         self.robust = tuple(robust)
         self._est_idx = np.array([par.index(n) for n in estimated], int)
         self._rob_idx = np.array([par.index(n) for n in robust], int)
+        # One product Y_full · [P_E P_R] per step; Y_E and Y_R are views of it.
+        order = np.concatenate([self._est_idx, self._rob_idx])
+        sel = par._selection
+        self._sel = None if sel is None else sel[order]
+        self._P = None if sel is not None else np.ascontiguousarray(par.matrix[:, order])
         self.robust_nominal = self._vector(robust_nominal, "robust_nominal", default=0.0)
         self.robust_bound = self._vector(robust_bound, "robust_bound", default=0.0)
         if np.any(self.robust_bound < 0) or not np.all(np.isfinite(self.robust_bound)):
@@ -435,8 +440,9 @@ class Partition:
 
     def split(self, Y_full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Y_E, Y_R)`` from the full regressor, shapes ``(nv, L)`` and ``(nv, m − L)``."""
-        par = self.parameterization
-        return par.columns(Y_full, self._est_idx), par.columns(Y_full, self._rob_idx)
+        Y = Y_full[:, self._sel] if self._sel is not None else Y_full @ self._P
+        L = len(self.estimated)
+        return Y[:, :L], Y[:, L:]
 
     def evaluate(self, q, v, a, v_ref=None) -> tuple[np.ndarray, np.ndarray]:
         """``(Y_E, Y_R)`` at one state (the regressor is evaluated once)."""

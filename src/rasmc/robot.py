@@ -91,6 +91,7 @@ class Robot:
                 "revolute, continuous or prismatic joint. Fixed joints are merged into links."
             )
         self.model: pin.Model = model
+        self._continuous = model.nq != model.nv
         self.data: pin.Data = model.createData()
         self.visual_model = visual_model
         self.collision_model = collision_model
@@ -355,7 +356,7 @@ class Robot:
     @property
     def has_continuous_joints(self) -> bool:
         """Whether some joint has ``nq != nv`` (e.g. a continuous joint)."""
-        return self.model.nq != self.model.nv
+        return self._continuous
 
     @property
     def position_limited(self) -> np.ndarray:

@@ -160,6 +160,8 @@ class DisturbanceBound:
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(d¹, d², d³)`` in force at time ``t``, each ``(nv,)``."""
+        if len(self.values) == 1:
+            return self.values[0]
         k = max(int(np.searchsorted(self.times, t, side="right")) - 1, 0)
         return self.values[k]
 
