@@ -131,6 +131,12 @@ class Parameterization:
         self._selection = np.argmax(matrix, axis=0) if is_sel else None
 
     @property
+    def from_full(self) -> np.ndarray | None:
+        """The exact map ``θ_user = T θ_full``, shape ``(k, p_full)``, where it is known
+        (full and base sets); ``None`` for user parameterisations (use :meth:`values`)."""
+        return None if self._from_full is None else self._from_full.copy()
+
+    @property
     def size(self) -> int:
         """Number of parameters ``k``."""
         return len(self.names)

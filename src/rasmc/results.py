@@ -21,7 +21,7 @@ import numpy as np
 
 from rasmc.exceptions import ResultFormatError
 
-__all__ = ["ARRAY_FIELDS", "SimulationResult", "load_result"]
+__all__ = ["ARRAY_FIELDS", "SimulationResult", "load_result", "to_jsonable"]
 
 #: Names of the arrays of a result (the keys of ``result.npz``), with their shapes.
 ARRAY_FIELDS = {
@@ -178,7 +178,7 @@ class SimulationResult:
         np.savez_compressed(tmp, **arrays)
         os.replace(tmp, d / "result.npz")
         meta = {"scenario": self.scenario, "names": self.names, "info": self.info}
-        (d / "scenario.json").write_text(json.dumps(_jsonable(meta), indent=2) + "\n")
+        (d / "scenario.json").write_text(json.dumps(to_jsonable(meta), indent=2) + "\n")
         return d
 
     @classmethod
@@ -231,11 +231,12 @@ def load_result(directory: str | os.PathLike) -> SimulationResult:
     return SimulationResult.load(directory)
 
 
-def _jsonable(obj):
+def to_jsonable(obj):
+    """``obj`` with numpy arrays and scalars turned into plain JSON types (inf as a string)."""
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [to_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating, np.integer, np.bool_)):
@@ -243,3 +244,6 @@ def _jsonable(obj):
     if isinstance(obj, float) and not np.isfinite(obj):
         return None if np.isnan(obj) else ("inf" if obj > 0 else "-inf")
     return obj
+
+
+_jsonable = to_jsonable  # old private name, kept while callers move to the public one

@@ -36,6 +36,7 @@ from rasmc.exceptions import (
 )
 from rasmc.results import SimulationResult
 from rasmc.robot import Robot
+from rasmc.trajectories import Reference, check_limits
 
 __all__ = ["INTEGRATORS", "Plant", "PlantEvent", "simulate"]
 
@@ -121,6 +122,7 @@ class Plant:
                 "coulomb": robot.friction.tolist(),
                 "armature": robot.armature.tolist(),
                 "mass": float(sum(i.mass for i in robot.model.inertias)),
+                "payloads": [p.to_dict() for p in getattr(robot, "payloads", ())],
             }
 
         return {
@@ -209,6 +211,7 @@ def simulate(
     substeps: int = 10,
     integrator: str = "rk4",
     max_velocity: float | None = None,
+    check_reference: bool = True,
     progress: Callable[[float], None] | None = None,
     scenario: dict | None = None,
     save_to=None,
@@ -229,6 +232,8 @@ def simulate(
         integrator: ``"rk4"`` (default), ``"euler"`` or ``"semi_implicit_euler"``.
         max_velocity: A joint speed above this [rad/s] means divergence. Default:
             ``50 × max(velocity limit, 1)`` per joint.
+        check_reference: Refuse a reference (from :mod:`rasmc.trajectories`) that leaves
+            the plant's position or velocity limits during the run.
         progress: Called with the fraction done (0..1) about every 1 % of the run.
         scenario: Extra description stored in the result (e.g. the scenario file's content).
         save_to: If given, a folder where the result is saved — also when the run is
@@ -238,6 +243,8 @@ def simulate(
         The :class:`SimulationResult`, ``N = round(duration / control_period) + 1`` rows.
 
     Raises:
+        TrajectoryLimitError: with ``check_reference``, the reference leaves the limits
+            (the message names the joint, the time and the limit).
         DivergenceError: the state became non-finite or too fast; ``.partial`` holds the
             result so far.
         SimulationInterrupted: on Ctrl-C; ``.partial`` holds the result so far.
@@ -261,6 +268,8 @@ def simulate(
     N = n_steps + 1
     h = control_period / substeps
 
+    if check_reference and isinstance(reference, Reference):
+        check_limits(reference, true0, t_end=duration)
     ref0 = reference.sample(0.0)
     q = _as_configuration(true0, ref0.q if q0 is None else q0, "q0")
     v = np.array(ref0.v if v0 is None else v0, float).reshape(-1)
