@@ -117,13 +117,26 @@ class ExampleResult:
         """The metrics and settings (JSON-serialisable)."""
         return to_jsonable({"name": self.name, "settings": self.settings, "metrics": self.metrics})
 
-    def save(self, out: str | os.PathLike) -> Path:
-        """Write ``out/<controller>/`` result folders and ``out/metrics.json``."""
+    def save(self, out: str | os.PathLike, *, figures: bool = True) -> Path:
+        """Write ``out/<controller>/`` result folders, ``out/metrics.json`` and figures.
+
+        Figures: ``comparison.png`` (‖e‖ and ‖τ‖ of both controllers) and, per controller,
+        ``<controller>/figure.png`` (the paper's Fig. 2/3 panels for this run).
+        """
         d = Path(out)
         d.mkdir(parents=True, exist_ok=True)
         for c, res in self.results.items():
             res.save(d / c)
         (d / "metrics.json").write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        if figures:
+            import matplotlib.pyplot as plt
+
+            from rasmc import plots
+
+            title = f"{self.name}: tracking error and torque norms"
+            plt.close(plots.plot_comparison(self.results, d / "comparison.png", title=title))
+            for c, res in self.results.items():
+                plt.close(plots.plot_result(res, d / c / "figure.png", title=f"{self.name} — {c}"))
         return d
 
 

@@ -69,7 +69,7 @@ def plot_panel(result: SimulationResult, panel: str, ax=None):
     ax.set_xlabel("t [s]", fontsize=8)
     ax.grid(alpha=0.3)
     ax.tick_params(labelsize=7)
-    if len(joints) <= 9 or panel == "estimates":
+    if ax.lines and (len(joints) <= 9 or panel == "estimates"):
         ax.legend(fontsize=6, ncol=2 if len(ax.lines) > 6 else 1, loc="best")
     return ax
 
