@@ -26,7 +26,6 @@ from __future__ import annotations
 import base64
 import contextlib
 import html as _html
-import io
 import os
 import queue
 import re
@@ -147,10 +146,11 @@ _HOOK_JS = """<script>
   }
   function seek(viewer, t) {
     var animator = viewer.animator;
+    var time = Math.max(0, Math.min(animator.duration, t));
     animator.play();
     animator.pause();
-    animator.seek(Math.max(0, Math.min(animator.duration, t)));
-    animator.display_progress(t);
+    animator.seek(time);
+    animator.display_progress(time);
   }
   function start(viewer) {
     var t = hashTime();
@@ -289,9 +289,23 @@ class _Part:
     joint: int  # parent joint (0: fixed to the world)
 
 
+def _import_meshcat():
+    """Import meshcat (lazily, so ``import rasmc`` stays light), quieting its import warnings.
+
+    meshcat 0.3.2 imports ``zmq.eventloop.ioloop``, which pyzmq >= 17 flags as deprecated.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+        import meshcat.visualizer
+    return meshcat
+
+
 def _scene_element_types():
-    """meshcat scene element classes (imported lazily so ``import rasmc`` stays light)."""
-    import meshcat.geometry as mg
+    """The scene element classes, built on meshcat's."""
+    mg = _import_meshcat().geometry
 
     class Shape(mg.Mesh):
         """A mesh whose object matrix (a fixed transform in the node frame) is explicit."""
@@ -601,7 +615,7 @@ def _camera_position(points: np.ndarray) -> np.ndarray:
                 normal = -normal
             direction = normal + np.array([0.0, 0.0, 0.25])
     direction = direction / np.linalg.norm(direction)
-    return 1.9 * radius * direction
+    return 1.5 * radius * direction
 
 
 def _path_points(points: np.ndarray) -> np.ndarray:
@@ -623,8 +637,11 @@ def _stop_process(proc: subprocess.Popen | None) -> None:
         proc.wait(timeout=3)
 
 
-def _read_urls(proc: subprocess.Popen, timeout: float) -> tuple[str, str]:
-    """Read ``zmq_url=...`` and ``web_url=...`` from the server's stdout within ``timeout``."""
+def _read_urls(proc: subprocess.Popen, timeout: float) -> tuple[str, str, threading.Thread]:
+    """Read ``zmq_url=...`` and ``web_url=...`` from the server's stdout within ``timeout``.
+
+    Returns the two URLs and the thread that reads the pipe (it ends with the process).
+    """
     lines: queue.Queue[str | None] = queue.Queue()
 
     def reader() -> None:
@@ -633,7 +650,8 @@ def _read_urls(proc: subprocess.Popen, timeout: float) -> tuple[str, str]:
             lines.put(raw.decode("utf-8", "replace").strip())
         lines.put(None)
 
-    threading.Thread(target=reader, daemon=True).start()
+    thread = threading.Thread(target=reader, name="meshcat-server-stdout", daemon=True)
+    thread.start()
     urls: dict[str, str] = {}
     deadline = time.monotonic() + timeout
     while len(urls) < 2:
@@ -648,7 +666,7 @@ def _read_urls(proc: subprocess.Popen, timeout: float) -> tuple[str, str]:
             urls[key] = value
     if len(urls) < 2:
         raise TimeoutError
-    return urls["zmq_url"], urls["web_url"]
+    return urls["zmq_url"], urls["web_url"], thread
 
 
 class Viewer:
@@ -704,11 +722,11 @@ class Viewer:
         self._closed = False
         self._loaded: set[str] = set()
         self._root_name = _node_name(robot.name)
-        if zmq_url is None:
-            zmq_url = self._start_server(startup_timeout)
-        self._connect(zmq_url)
-        self._finalizer = weakref.finalize(self, _stop_process, self._proc)
+        self._reader: threading.Thread | None = None
         try:
+            if zmq_url is None:
+                zmq_url = self._start_server(startup_timeout)
+            self._connect(zmq_url)
             self._load(_ACTUAL)
             q0 = robot.q_reference if robot.q_reference.shape == (robot.nq,) else robot.neutral()
             self._place(_ACTUAL, self._kin.placements(q0))
@@ -732,8 +750,10 @@ class Viewer:
             )
         except OSError as exc:
             raise VisualizationError(f"Could not start the meshcat server: {exc}.") from exc
+        # Ends the server if this Viewer is garbage-collected or Python exits unclosed.
+        self._finalizer = weakref.finalize(self, _stop_process, self._proc)
         try:
-            zmq_url, self._web_url = _read_urls(self._proc, timeout)
+            zmq_url, self._web_url, self._reader = _read_urls(self._proc, timeout)
         except TimeoutError:
             _stop_process(self._proc)
             self._stderr.seek(0)
@@ -745,23 +765,37 @@ class Viewer:
         return zmq_url
 
     def _connect(self, zmq_url: str) -> None:
-        import meshcat
+        """Connect a meshcat window (one REQ socket, with timeouts) to the server."""
         import zmq
 
-        try:
-            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL
-                window = meshcat.visualizer.ViewerWindow(
-                    zmq_url=zmq_url, start_server=False, server_args=[]
-                )
-        except zmq.ZMQError as exc:
-            _stop_process(self._proc)
-            raise VisualizationError(f"Could not reach the meshcat server at {zmq_url}: {exc}.")
-        for sock_opt in (zmq.RCVTIMEO, zmq.SNDTIMEO):
-            window.zmq_socket.setsockopt(sock_opt, _SEND_TIMEOUT_MS)
-        window.zmq_socket.setsockopt(zmq.LINGER, 0)
+        meshcat = _import_meshcat()
+        # meshcat's ViewerWindow.__init__ would open a second socket and leave the first
+        # one unclosed; the window is set up here with the same attributes instead.
+        window = meshcat.visualizer.ViewerWindow.__new__(meshcat.visualizer.ViewerWindow)
         window.server_proc = self._proc
+        window.zmq_url = zmq_url
+
+        def connect() -> None:
+            window.connect_zmq()
+            for option in (zmq.RCVTIMEO, zmq.SNDTIMEO):
+                window.zmq_socket.setsockopt(option, _SEND_TIMEOUT_MS)
+            window.zmq_socket.setsockopt(zmq.LINGER, 0)
+
+        try:
+            connect()
+            if self._proc is None:  # someone else's server: ask it for its web URL
+                self._web_url = window.request_web_url()
+                # As meshcat does: reconnect after asking, or the server's replies stall.
+                window.zmq_socket.close(linger=0)
+                connect()
+        except zmq.ZMQError as exc:
+            with contextlib.suppress(AttributeError):
+                window.zmq_socket.close(linger=0)
+            raise VisualizationError(
+                f"Could not reach the meshcat server at {zmq_url}: {exc}."
+            ) from exc
+        window.web_url = self._web_url
         self._zmq_url = zmq_url
-        self._web_url = window.web_url
         self._vis = meshcat.Visualizer(window=window)
 
     def close(self) -> None:
@@ -773,6 +807,10 @@ class Viewer:
             with contextlib.suppress(Exception):
                 self._vis.window.zmq_socket.close(linger=0)
         _stop_process(self._proc)
+        if self._reader is not None and self._proc is not None and self._proc.stdout is not None:
+            self._reader.join(timeout=2)  # it ends at the pipe's end of file
+            if not self._reader.is_alive():
+                self._proc.stdout.close()
         if self._stderr is not None:
             self._stderr.close()
 
@@ -1031,8 +1069,7 @@ class Viewer:
         Returns:
             The number of keyframes.
         """
-        import meshcat.animation as ma
-
+        ma = _import_meshcat().animation
         t, q, qd = _check_trajectory(self.robot, t, q, q_desired)
         fps = _positive(fps, "fps")
         times = _frame_times(float(t[-1] - t[0]), fps)
