@@ -12,6 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from rasmc._validation import as_vector
 from rasmc.exceptions import ConfigurationError
 
 __all__ = [
@@ -28,16 +29,7 @@ __all__ = [
 
 
 def _vec(x, nv: int, what: str) -> np.ndarray:
-    arr = np.asarray(x, float)
-    try:
-        arr = np.broadcast_to(arr, (nv,)).copy()
-    except ValueError:
-        raise ConfigurationError(
-            f"{what} must be a scalar or shape ({nv},); got {arr.shape}."
-        ) from None
-    if not np.all(np.isfinite(arr)):
-        raise ConfigurationError(f"{what} must be finite; got {arr.tolist()}.")
-    return arr
+    return as_vector(x, nv, what)
 
 
 class Disturbance(ABC):

@@ -132,8 +132,11 @@ class Parameterization:
 
     @property
     def from_full(self) -> np.ndarray | None:
-        """The exact map ``θ_user = T θ_full``, shape ``(k, p_full)``, where it is known
-        (full and base sets); ``None`` for user parameterisations (use :meth:`values`)."""
+        """The exact map ``θ_user = T θ_full``, shape ``(k, p_full)``, where it is known.
+
+        Known for the full and base sets; ``None`` for user parameterisations (use
+        :meth:`values`, which fits it on random states).
+        """
         return None if self._from_full is None else self._from_full.copy()
 
     @property

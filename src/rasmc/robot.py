@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from rasmc._validation import as_vector
 from rasmc.exceptions import (
     FloatingBaseError,
     MalformedURDFError,
@@ -479,9 +480,9 @@ class Robot:
         """A copy with other viscous (``damping``) and/or Coulomb (``friction``) coefficients."""
         out = self.copy()
         if damping is not None:
-            out.model.damping = np.broadcast_to(np.asarray(damping, float), (self.nv,)).copy()
+            out.model.damping = as_vector(damping, self.nv, "damping", sign="non-negative")
         if friction is not None:
-            out.model.friction = np.broadcast_to(np.asarray(friction, float), (self.nv,)).copy()
+            out.model.friction = as_vector(friction, self.nv, "friction", sign="non-negative")
         return out
 
     def joint_id(self, name: str) -> int:

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from rasmc._validation import as_vector
 from rasmc.exceptions import ConfigurationError, ShapeError
 from rasmc.robot import Robot
 
@@ -139,12 +140,12 @@ class DisturbanceBound:
                 )
             ds = []
             for name, d in zip(("d1", "d2", "d3"), seg[1:], strict=True):
-                arr = np.broadcast_to(np.asarray(d, float), (self.nv,)).copy()
-                if np.any(arr < 0) or not np.all(np.isfinite(arr)):
-                    raise ConfigurationError(
-                        f"Disturbance bound {name} of segment {k} must be finite and >= 0 "
-                        f"(eq. (9)); got {arr}."
-                    )
+                arr = as_vector(
+                    d,
+                    self.nv,
+                    f"Disturbance bound {name} of segment {k} (eq. (9))",
+                    sign="non-negative",
+                )
                 ds.append(arr)
             self.values.append(tuple(ds))
 

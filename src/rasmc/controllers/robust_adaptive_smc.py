@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rasmc._validation import as_vector
 from rasmc.controllers.base import Controller, ControlStep
 from rasmc.controllers.bounds import CoriolisBound, DisturbanceBound, NominalCoriolisBound
 from rasmc.exceptions import ConfigurationError, ShapeError
@@ -36,19 +37,8 @@ def sat(x: np.ndarray) -> np.ndarray:
     return np.clip(x, -1.0, 1.0)
 
 
-def _positive_vector(value, n: int, what: str, *, allow_zero: bool = False) -> np.ndarray:
-    arr = np.asarray(value, float)
-    try:
-        arr = np.broadcast_to(arr, (n,)).copy()
-    except ValueError:
-        raise ShapeError(
-            f"{what} must be a scalar or have shape ({n},); got {arr.shape}."
-        ) from None
-    ok = (arr >= 0) if allow_zero else (arr > 0)
-    if not np.all(ok & np.isfinite(arr)):
-        rule = "non-negative" if allow_zero else "positive"
-        raise ConfigurationError(f"{what} must be finite and {rule}; got {arr.tolist()}.")
-    return arr
+def _positive_vector(value, n: int, what: str) -> np.ndarray:
+    return as_vector(value, n, what, sign="positive")
 
 
 def _gamma_matrix(gamma, L: int) -> np.ndarray:
