@@ -212,7 +212,8 @@ def test_bad_bounds_and_gains_of_baselines():
         ComputedTorque(robot, kp=-1.0)
     with pytest.raises(ConfigurationError, match="eta_bar"):
         PaperTwoLinkCoriolisBound(-1.0)
-    with pytest.raises(ConfigurationError, match=r"d1 of segment 0 \(eq. \(9\)\) must be finite and non-negative"):
+    bound_message = r"d1 of segment 0 \(eq. \(9\)\) must be finite and non-negative"
+    with pytest.raises(ConfigurationError, match=bound_message):
         DisturbanceBound([(0.0, -1.0, 0.0, 0.0)], nv=2)
     with pytest.raises(ConfigurationError, match="increasing times"):
         DisturbanceBound([(1.0, 0, 0, 0), (0.5, 0, 0, 0)], nv=2)

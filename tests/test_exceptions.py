@@ -144,7 +144,7 @@ def test_floating_example_robot_go1():
 
 
 def test_unknown_example_robot():
-    with pytest.raises(UnknownRobotError, match=r"no robot named 'ur55'.*'panda'.*'ur5'") as info:
+    with pytest.raises(UnknownRobotError, match=r"No robot named 'ur55'.*'panda'.*'ur5'") as info:
         rasmc.load_robot("ur55")
     assert isinstance(info.value, KeyError)
     assert "two_link" in str(info.value)  # the project's robots are listed too

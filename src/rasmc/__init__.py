@@ -20,6 +20,7 @@ from rasmc.regressor import Regressor
 from rasmc.results import SimulationResult, load_result
 from rasmc.robot import Robot, example_robot_names
 from rasmc.robots import load_robot, project_robot_names, robot_path
+from rasmc.scenario import load_scenario, run_scenario
 from rasmc.simulation import Plant, PlantEvent, simulate
 
 __version__ = "0.1.0"
@@ -43,8 +44,10 @@ __all__ = [
     "linear_parameters",
     "load_result",
     "load_robot",
+    "load_scenario",
     "paper_two_link_parameters",
     "project_robot_names",
     "robot_path",
+    "run_scenario",
     "simulate",
 ]

@@ -63,7 +63,7 @@ class UnknownRobotError(RobotLoadError, KeyError):
         self.name = name
         self.available = sorted(available)
         super().__init__(
-            f"{where} has no robot named {name!r}. "
+            f"No robot named {name!r} in {where}. "
             f"Available robots: {_listing(self.available, limit=200)}."
         )
 

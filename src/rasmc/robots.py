@@ -46,14 +46,14 @@ def load_robot(spec: str | os.PathLike, **kwargs) -> Robot:
     if isinstance(spec, str) and spec in _PROJECT_ROBOTS:
         return Robot.from_urdf(robot_path(spec), **kwargs)
     if isinstance(spec, str) and not spec.lstrip().startswith("<"):
-        looks_like_path = os.sep in spec or spec.endswith((".urdf", ".xml")) or Path(spec).exists()
+        looks_like_path = os.sep in spec or spec.endswith((".urdf", ".xml")) or Path(spec).is_file()
         if not looks_like_path:
             if spec in example_robot_names():
                 return Robot.from_example_robot_data(spec, **kwargs)
             raise UnknownRobotError(
                 spec,
                 project_robot_names() + example_robot_names(),
-                where="Neither rasmc's robots/ folder nor example-robot-data",
+                where="rasmc's robots/ folder or example-robot-data",
             )
     return Robot.from_urdf(spec, **kwargs)
 

@@ -1,0 +1,621 @@
+"""The ``rasmc`` command line.
+
+::
+
+    rasmc run SCENARIO [--out DIR] [--duration S] [--set KEY=VALUE ...] [--no-figures]
+    rasmc paper --example {1,2} [--out DIR] [--friction v1,v2,xi1,xi2] [--duration S]
+    rasmc inspect ROBOT [--locked-joints J1,J2] [--fix-base] [--json]
+    rasmc robots [--json]
+    rasmc presets
+    rasmc viz RESULT_DIR [--html FILE] [--speed S] [--open]
+
+``SCENARIO`` is a TOML file or a preset name (``rasmc presets`` lists them); ``ROBOT`` is a
+project robot, an example-robot-data name or a URDF path. Exit status: 0 success, 1 the run
+failed (diverged, or the viewer failed), 2 usage or bad input, 130 interrupted (Ctrl-C; a
+partial result is kept in the output folder).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+from rasmc.exceptions import (
+    DivergenceError,
+    RasmcError,
+    ScenarioError,
+    SimulationError,
+    SimulationInterrupted,
+    VisualizationError,
+)
+
+__all__ = ["EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "main"]
+
+#: Exit status: success.
+EXIT_OK = 0
+#: Exit status: the run failed (diverged) or the viewer failed.
+EXIT_FAILED = 1
+#: Exit status: bad command line or bad input (scenario, robot, result folder).
+EXIT_USAGE = 2
+#: Exit status: interrupted by Ctrl-C (128 + SIGINT).
+EXIT_INTERRUPTED = 130
+
+
+# ------------------------------------------------------------------ progress bar
+class ProgressBar:
+    """A one-line text progress bar, redrawn in place on a terminal stream.
+
+    Call it with the fraction done (0..1), as :func:`rasmc.simulation.simulate`'s
+    ``progress`` callback does. It draws at most every ``min_interval`` seconds.
+
+    Args:
+        duration: Simulated length of the run [s] (shown as ``t = x / duration s``).
+        stream: Where to draw (default ``sys.stderr``).
+        width: Number of cells of the bar.
+        min_interval: Least time between two redraws [s].
+    """
+
+    def __init__(
+        self,
+        duration: float,
+        stream: TextIO | None = None,
+        width: int = 30,
+        min_interval: float = 0.1,
+    ) -> None:
+        self.duration = float(duration)
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = int(width)
+        self.min_interval = float(min_interval)
+        self._start = time.perf_counter()
+        self._last_draw = -float("inf")
+        self._drawn = False
+
+    def __call__(self, fraction: float) -> None:
+        now = time.perf_counter()
+        if fraction < 1.0 and now - self._last_draw < self.min_interval:
+            return
+        self._last_draw = now
+        fraction = min(max(float(fraction), 0.0), 1.0)
+        filled = int(round(fraction * self.width))
+        elapsed = now - self._start
+        eta = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("nan")
+        line = (
+            f"\r[{'#' * filled}{'-' * (self.width - filled)}] {100 * fraction:5.1f}%  "
+            f"t = {fraction * self.duration:.2f}/{self.duration:.2f} s  "
+            f"elapsed {elapsed:.1f} s  ETA {eta:.1f} s "
+        )
+        self.stream.write(line)
+        self.stream.flush()
+        self._drawn = True
+
+    def close(self) -> None:
+        """End the bar's line (if anything was drawn)."""
+        if self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False
+
+
+def _progress_for(args: argparse.Namespace, duration: float) -> ProgressBar | None:
+    wanted = args.progress
+    if wanted is None:
+        wanted = sys.stderr.isatty() and not args.quiet
+    return ProgressBar(duration) if wanted else None
+
+
+# ------------------------------------------------------------------------ helpers
+def _say(args: argparse.Namespace, text: str) -> None:
+    if not getattr(args, "quiet", False):
+        print(text)
+
+
+def _parse_value(text: str) -> Any:
+    """A ``--set`` value as TOML (``2``, ``0.5``, ``[1, 2]``, ``true``), else a string."""
+    from rasmc.scenario import tomllib
+
+    try:
+        return tomllib.loads(f"value = {text}")["value"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _parse_set(items: Sequence[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(
+                "", f"--set needs KEY=VALUE (e.g. simulation.duration=2), got {item!r}"
+            )
+        out[key] = _parse_value(value.strip())
+    return out
+
+
+def _friction(text: str) -> list[float]:
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4 or any(not v >= 0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"expected four non-negative numbers v1,v2,xi1,xi2 (e.g. 0.6,0.4,1.2,0.8), got {text!r}"
+        )
+    return values
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _joint_list(text: str) -> list[str]:
+    return [j.strip() for j in text.split(",") if j.strip()]
+
+
+def _interrupted(exc: SimulationInterrupted, out: Path | None) -> int:
+    partial = exc.partial
+    where = f"; the partial result is saved in {str(out)!r}" if out is not None else ""
+    steps = (
+        f" ({partial.n_steps} steps, t = 0..{partial.t[-1]:.3f} s)"
+        if partial and partial.n_steps
+        else ""
+    )
+    _error(f"rasmc: interrupted{steps}{where}")
+    return EXIT_INTERRUPTED
+
+
+def _diverged(exc: DivergenceError) -> int:
+    _error(f"rasmc: run failed: {_one_line(exc)}")
+    return EXIT_FAILED
+
+
+def _error(text: str) -> None:
+    sys.stdout.flush()
+    print(text, file=sys.stderr)
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+# ----------------------------------------------------------------------- commands
+def _cmd_run(args: argparse.Namespace) -> int:
+    from rasmc.scenario import load_scenario, run_scenario
+
+    overrides = _parse_set(args.set or [])
+    if args.duration is not None:
+        overrides["simulation.duration"] = args.duration
+    scenario = load_scenario(args.scenario, overrides=overrides or None)
+    out = Path(args.out) if args.out else Path("out") / scenario.name
+    bar = _progress_for(args, scenario.duration)
+    figures = False if args.no_figures else None
+    _say(args, f"Running {scenario.name!r} ({scenario.duration:g} s) -> {out}")
+    try:
+        run = run_scenario(scenario, out, progress=bar, figures=figures)
+    except SimulationInterrupted as exc:
+        return _interrupted(exc, out)
+    except DivergenceError as exc:
+        _error(f"rasmc: the partial result is saved in {str(out)!r}")
+        return _diverged(exc)
+    finally:
+        if bar is not None:
+            bar.close()
+    _say(args, run.table())
+    written = sorted(p.name for p in out.iterdir())
+    _say(args, f"Wrote {out}: {', '.join(written)}")
+    return EXIT_OK
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from rasmc.paper import run_example
+
+    out = Path(args.out) if args.out else Path("out") / f"paper_example{args.example}"
+    bar = _progress_for(args, args.duration)
+    _say(args, f"Paper Example {args.example} ({args.duration:g} s) -> {out}")
+    try:
+        run = run_example(
+            args.example,
+            out,
+            friction=args.friction,
+            duration=args.duration,
+            figures=not args.no_figures,
+            progress=bar,
+        )
+    except SimulationInterrupted as exc:
+        return _interrupted(exc, out)
+    except DivergenceError as exc:
+        return _diverged(exc)
+    finally:
+        if bar is not None:
+            bar.close()
+    _say(args, run.table())
+    _say(args, f"Wrote {out}: {', '.join(sorted(p.name for p in out.iterdir()))}")
+    return EXIT_OK
+
+
+def _joint_type(model, j: int) -> str:
+    return model.joints[j].shortname().replace("JointModel", "")
+
+
+def _inspect_data(robot, base: bool) -> dict:
+    from rasmc.parameters import base_parameters
+    from rasmc.regressor import Regressor
+
+    model = robot.model
+    lo, hi = robot.coordinate_limits()
+    joints = []
+    for k, j in enumerate(robot._joint_ids):
+        jm = model.joints[j]
+        for i in range(jm.nv):
+            dof = jm.idx_v + i
+            joints.append(
+                {
+                    "name": robot.dof_names[dof],
+                    "type": _joint_type(model, j),
+                    "link": robot.link_names[k],
+                    "lower": float(lo[dof]),
+                    "upper": float(hi[dof]),
+                    "velocity": float(robot.velocity_limit[dof]),
+                    "effort": float(robot.effort_limit[dof]),
+                    "viscous": float(robot.damping[dof]),
+                    "coulomb": float(robot.friction[dof]),
+                    "armature": float(robot.armature[dof]),
+                }
+            )
+    reg = Regressor(robot)
+    data: dict[str, Any] = {
+        "name": robot.name,
+        "nq": robot.nq,
+        "nv": robot.nv,
+        "bodies": reg.n_bodies,
+        "mass": float(sum(model.inertias[j].mass for j in range(1, model.njoints))),
+        "gravity": robot.gravity_vector.tolist(),
+        "end_effector_frame": robot.end_effector_frame(),
+        "joints": joints,
+        "full_parameters": [{"name": n, "value": v} for n, v in reg.parameter_table()],
+    }
+    if base:
+        par = base_parameters(reg)
+        data["base_parameters"] = [
+            {"name": n, "value": v, "expression": e} for n, v, e in par.table()
+        ]
+    return data
+
+
+def _fmt(x: float) -> str:
+    if x == float("inf"):
+        return "inf"
+    if x == -float("inf"):
+        return "-inf"
+    return f"{x:.4g}"
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    from rasmc.robots import load_robot
+
+    robot = load_robot(
+        args.robot, locked_joints=tuple(args.locked_joints or ()), fix_base=args.fix_base
+    )
+    data = _inspect_data(robot, base=not args.no_base)
+    if args.json:
+        print(json.dumps(data, indent=2, default=str))
+        return EXIT_OK
+    print(
+        f"Robot {data['name']!r}: nq = {data['nq']}, nv = {data['nv']}, "
+        f"{data['bodies']} bodies, total mass {data['mass']:.4g} kg, "
+        f"gravity {data['gravity']}, end-effector frame {data['end_effector_frame']!r}"
+    )
+    print("\nJoints (limits in rad or m; velocity [/s]; effort [N·m or N]):")
+    cols = (
+        "name",
+        "type",
+        "lower",
+        "upper",
+        "velocity",
+        "effort",
+        "viscous",
+        "coulomb",
+        "armature",
+    )
+    wname = max(len("name"), *(len(j["name"]) for j in data["joints"]))
+    wtype = max(len("type"), *(len(j["type"]) for j in data["joints"]))
+    print(f"  {'name':<{wname}}  {'type':<{wtype}}" + "".join(f"{c:>10}" for c in cols[2:]))
+    for j in data["joints"]:
+        print(
+            f"  {j['name']:<{wname}}  {j['type']:<{wtype}}"
+            + "".join(f"{_fmt(j[c]):>10}" for c in cols[2:])
+        )
+    full = data["full_parameters"]
+    print(f"\nFull parameters (p = {len(full)}; rigid body about the joint frame, SI units):")
+    wn = max(len(p["name"]) for p in full)
+    for p in full:
+        print(f"  {p['name']:<{wn}}  {p['value']:>14.6g}")
+    if "base_parameters" in data:
+        base = data["base_parameters"]
+        print(
+            f"\nBase parameters: {len(base)} of {len(full)} (QR with column pivoting on "
+            "seeded random regressor samples); name = value = expression:"
+        )
+        for p in base:
+            print(f"  {p['name']} = {p['value']:.6g} = {p['expression']}")
+    return EXIT_OK
+
+
+def _robots_data() -> dict:
+    from example_robot_data.robots_loader import ROBOTS
+
+    from rasmc.robots import project_robot_names, robot_path
+
+    return {
+        "project": [{"name": n, "path": str(robot_path(n))} for n in project_robot_names()],
+        "example_robot_data": [
+            {"name": n, "floating_base": bool(getattr(ROBOTS[n], "free_flyer", False))}
+            for n in sorted(ROBOTS)
+        ],
+    }
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    data = _robots_data()
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return EXIT_OK
+    print("rasmc's own robots:")
+    for r in data["project"]:
+        print(f"  {r['name']:<28} {r['path']}")
+    erd = data["example_robot_data"]
+    print(
+        f"\nexample-robot-data ({len(erd)}; 'floating' = mobile base, load it with "
+        "--fix-base / fix_base = true):"
+    )
+    width = shutil.get_terminal_size((100, 20)).columns
+    cells = [f"{r['name']}{' (floating)' if r['floating_base'] else ''}" for r in erd]
+    cell = max(len(c) for c in cells) + 2
+    per_row = max(1, (width - 2) // cell)
+    for i in range(0, len(cells), per_row):
+        print("  " + "".join(f"{c:<{cell}}" for c in cells[i : i + per_row]).rstrip())
+    return EXIT_OK
+
+
+def _cmd_presets(args: argparse.Namespace) -> int:
+    from rasmc.scenario import list_presets, load_scenario
+
+    for name in list_presets():
+        sc = load_scenario(name)
+        print(f"  {name:<28} {sc.description}")
+    return EXIT_OK
+
+
+def _viz_replay(robot, result, *, html, speed: float, open_browser: bool, fps: float, wait):
+    """Thin adapter over :func:`rasmc.viz.replay` (one place to follow its API)."""
+    from rasmc import viz
+
+    return viz.replay(
+        robot,
+        result.t,
+        result.q,
+        q_desired=result.q_d,
+        html=html,
+        speed=speed,
+        open_browser=open_browser,
+        fps=fps,
+        wait=wait,
+    )
+
+
+def _result_robot(result):
+    from rasmc.exceptions import ResultFormatError
+    from rasmc.robots import robot_from_spec
+
+    sc = result.scenario
+    spec = (sc.get("plant") or {}).get("robot", {}).get("spec") or sc.get("controller_robot")
+    if not spec:
+        raise ResultFormatError(
+            "the result's scenario.json does not say which robot it is (no plant.robot.spec)."
+        )
+    return robot_from_spec(spec)
+
+
+def _cmd_viz(args: argparse.Namespace) -> int:
+    from rasmc.results import load_result
+
+    result = load_result(args.result_dir)
+    robot = _result_robot(result)
+    if result.n_steps < 1:
+        raise ScenarioError("", f"the result in {args.result_dir!r} has no sample to show")
+    try:
+        _viz_replay(
+            robot,
+            result,
+            html=args.html,
+            speed=args.speed,
+            open_browser=args.open,
+            fps=args.fps,
+            wait=args.wait,
+        )
+    except VisualizationError as exc:
+        _error(f"rasmc: viewer failed: {_one_line(exc)}")
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------ parser
+def _add_progress(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--progress",
+        dest="progress",
+        action="store_true",
+        default=None,
+        help="draw a progress bar on stderr (default: only when stderr is a terminal)",
+    )
+    g.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``rasmc`` (its sub-commands and options)."""
+    from rasmc import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="rasmc",
+        description="Robust adaptive sliding-mode control of URDF manipulators "
+        "(simulation, the paper's examples, robot inspection, 3D replay).",
+        epilog="Exit status: 0 ok, 1 run failed (diverged), 2 usage or bad input, "
+        "130 interrupted. 'rasmc COMMAND --help' describes each command.",
+    )
+    parser.add_argument("--version", action="version", version=f"rasmc {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser(
+        "run",
+        help="run a scenario file (TOML) or preset",
+        description="Run a scenario and write its result folder: result.npz, "
+        "scenario.json, scenario.toml (resolved), metrics.json, table.txt and figures. "
+        "Ctrl-C keeps the partial result.",
+    )
+    p.add_argument("scenario", metavar="SCENARIO", help="a TOML file or a preset name")
+    p.add_argument("-o", "--out", metavar="DIR", help="output folder (default: out/<name>)")
+    p.add_argument(
+        "--duration", type=_positive_float, metavar="S", help="override simulation.duration [s]"
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a key, e.g. --set controller.phi=0.2 or --set 'simulation.q0_deg=[10,20]'"
+        " (VALUE is read as TOML; repeatable)",
+    )
+    p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    _add_progress(p)
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "paper",
+        help="reproduce Example 1 or 2 of the paper",
+        description="Run the paper's Example 1 or 2 (Section V) and print this project's "
+        "tracking precision next to the paper's.",
+    )
+    p.add_argument("--example", type=int, choices=(1, 2), required=True, help="1 or 2")
+    p.add_argument("-o", "--out", metavar="DIR", help="output folder (default: out/paper_exampleN)")
+    p.add_argument(
+        "--friction",
+        type=_friction,
+        metavar="v1,v2,xi1,xi2",
+        help="the plant's true friction (default: the URDF's 0.6,0.4,1.2,0.8)",
+    )
+    p.add_argument(
+        "--duration", type=_positive_float, default=6.0, metavar="S", help="length [s] (6)"
+    )
+    p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    _add_progress(p)
+    p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser(
+        "inspect",
+        help="joints, limits and the parameter tables of a robot",
+        description="Print a robot's joints and limits, its full parameter table and its "
+        "base (identifiable) parameters with their expressions.",
+    )
+    p.add_argument(
+        "robot", metavar="URDF_OR_NAME", help="a URDF path, a project or example-robot-data name"
+    )
+    p.add_argument(
+        "--locked-joints",
+        type=_joint_list,
+        metavar="J1,J2",
+        help="joints to lock (comma-separated)",
+    )
+    p.add_argument("--fix-base", action="store_true", help="lock a floating base")
+    p.add_argument("--no-base", action="store_true", help="skip the base parameters")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_inspect)
+
+    p = sub.add_parser(
+        "robots",
+        help="list the robots available by name",
+        description="List rasmc's own robots and those of example-robot-data (floating-base "
+        "ones marked).",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_robots)
+
+    p = sub.add_parser(
+        "presets", help="list the shipped scenarios", description="List the preset scenarios."
+    )
+    p.set_defaults(func=_cmd_presets)
+
+    p = sub.add_parser(
+        "viz",
+        help="replay a result in meshcat (live, or as an HTML file)",
+        description="Replay a result folder's motion (the desired motion as a ghost): live "
+        "in a meshcat viewer on 127.0.0.1, or written as one self-contained HTML file.",
+    )
+    p.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by 'rasmc run'")
+    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML replay instead")
+    p.add_argument(
+        "--speed", type=_positive_float, default=1.0, metavar="S", help="live replay speed (1)"
+    )
+    p.add_argument("--fps", type=_positive_float, default=30.0, help="frames per second (30)")
+    p.add_argument("--open", action="store_true", help="open the page in the web browser")
+    p.add_argument(
+        "--wait",
+        type=_positive_float,
+        default=120.0,
+        metavar="S",
+        help="live: seconds to wait for a browser to connect (120)",
+    )
+    p.set_defaults(func=_cmd_viz)
+    return parser
+
+
+# --------------------------------------------------------------------------- main
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (see the module documentation)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    if not getattr(args, "command", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return int(args.func(args))
+    except SimulationInterrupted as exc:
+        return _interrupted(exc, None)
+    except KeyboardInterrupt:
+        _error("rasmc: interrupted")
+        return EXIT_INTERRUPTED
+    except DivergenceError as exc:
+        return _diverged(exc)
+    except (SimulationError, VisualizationError) as exc:
+        _error(f"rasmc: run failed: {_one_line(exc)}")
+        return EXIT_FAILED
+    except RasmcError as exc:
+        _error(f"rasmc: error: {_one_line(exc)}")
+        return EXIT_USAGE
+    except BrokenPipeError:  # e.g. `rasmc robots | head`: the reader has gone
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
+    except OSError as exc:
+        _error(f"rasmc: error: {_one_line(exc)}")
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,337 @@
+"""The command line, in process (``main([...])``) and once as ``python -m rasmc``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from rasmc import cli
+from rasmc.cli import main
+from rasmc.results import load_result
+
+COMMANDS = ("run", "paper", "inspect", "robots", "presets", "viz")
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(err: str, start: str = "rasmc: error: ") -> None:
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith(start), err
+
+
+# -------------------------------------------------------------------------- help
+def test_help_and_usage(capsys):
+    code, out, _ = run(capsys, "--help")
+    assert code == 0
+    for command in COMMANDS:
+        assert command in out
+    code, _, err = run(capsys)
+    assert code == 2 and "usage" in err
+    code, _, err = run(capsys, "fly")
+    assert code == 2 and "invalid choice" in err
+    code, out, _ = run(capsys, "--version")
+    assert code == 0 and out.startswith("rasmc ")
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_command_has_help(capsys, command):
+    code, out, _ = run(capsys, command, "--help")
+    assert code == 0
+    assert f"usage: rasmc {command}" in out
+
+
+def test_python_dash_m_rasmc():
+    proc = subprocess.run(
+        [sys.executable, "-m", "rasmc", "--help"], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "usage: rasmc" in proc.stdout
+
+
+# --------------------------------------------------------------------------- run
+def test_run_preset_writes_everything(capsys, tmp_path):
+    out = tmp_path / "ex1"
+    code, stdout, err = run(
+        capsys, "run", "paper_example1", "--out", str(out), "--duration", "0.2", "--progress"
+    )
+    assert code == 0, err
+    names = {p.name for p in out.iterdir()}
+    assert {"result.npz", "scenario.json", "metrics.json", "scenario.toml", "figure.png"} <= names
+    assert "joint1" in stdout and "max|e|" in stdout
+    assert "100.0%" in err and "[" in err  # the progress bar
+    assert load_result(out).n_steps == 201
+
+
+def test_run_file_with_set_and_no_figures(capsys, tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('extends = "paper_example2"\nname = "mine"\n')
+    out = tmp_path / "o"
+    code, stdout, err = run(
+        capsys,
+        "run",
+        str(f),
+        "-o",
+        str(out),
+        "--set",
+        "simulation.duration=0.1",
+        "--set",
+        "controller.phi=[0.4, 0.3]",
+        "--no-figures",
+        "-q",
+    )
+    assert code == 0, err
+    assert stdout == ""
+    assert not any(p.suffix == ".png" for p in out.iterdir())
+    saved = json.loads((out / "scenario.json").read_text())["scenario"]
+    assert saved["controller"]["phi"] == [0.4, 0.3]
+    assert saved["scenario"]["name"] == "mine"
+
+
+def test_run_default_out_dir(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, "run", "paper_example1", "--duration", "0.05", "--no-figures")
+    assert code == 0, err
+    assert (tmp_path / "out" / "paper_example1" / "result.npz").is_file()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "no_such_scenario"], "neither a scenario file nor a preset"),
+        (["run", "paper_example1", "--set", "controller.gama=1"], "controller.gama: unknown key"),
+        (["run", "paper_example1", "--set", "duration"], "--set needs KEY=VALUE"),
+        (["run", "paper_example1", "--set", "simulation.q0=[1, 2, 3]"], "simulation.q0"),
+        (["run", "paper_example1", "--set", "robot.name=robbie"], "robot.name: no robot"),
+    ],
+)
+def test_run_bad_input_exits_2(capsys, tmp_path, argv, message):
+    code, _, err = run(capsys, *argv, "--out", str(tmp_path / "x"))
+    assert code == 2
+    assert_one_line_error(err)
+    assert message in err
+    assert not (tmp_path / "x").exists()  # nothing is written for bad input
+
+
+def test_run_bad_file_exits_2(capsys, tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text(
+        '[robot]\nname = "two_link"\n[reference]\nkind = "constant"\n[controller]\nc = -1\n'
+    )
+    code, _, err = run(capsys, "run", str(f))
+    assert code == 2
+    assert_one_line_error(err)
+    assert "controller.c: must be a positive number" in err
+
+
+def test_run_bad_option_exits_2(capsys):
+    code, _, err = run(capsys, "run", "paper_example1", "--duration", "-1")
+    assert code == 2 and "expected a positive number" in err
+
+
+def test_diverging_run_exits_1_and_keeps_the_partial_result(capsys, tmp_path):
+    out = tmp_path / "div"
+    code, _, err = run(
+        capsys,
+        "run",
+        "paper_example1",
+        "--out",
+        str(out),
+        "--duration",
+        "0.5",
+        "--set",
+        "simulation.max_velocity=0.5",
+    )
+    assert code == 1
+    assert "rasmc: run failed: The simulation diverged" in err
+    assert "Traceback" not in err
+    partial = load_result(out)
+    assert not partial.completed and partial.n_steps < 501
+    assert json.loads((out / "metrics.json").read_text())["completed"] is False
+
+
+def test_interrupted_run_exits_130_and_keeps_the_partial_result(capsys, tmp_path, monkeypatch):
+    calls = []
+
+    def interrupt(self, fraction):
+        calls.append(fraction)
+        if fraction >= 0.25:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli.ProgressBar, "__call__", interrupt)
+    out = tmp_path / "int"
+    code, _, err = run(
+        capsys, "run", "paper_example1", "--out", str(out), "--duration", "0.4", "--progress"
+    )
+    assert code == 130
+    assert "rasmc: interrupted" in err and str(out) in err
+    partial = load_result(out)
+    assert not partial.completed
+    assert 0 < partial.n_steps < 401
+
+
+def test_progress_bar_draws_and_ends_its_line():
+    import io
+
+    stream = io.StringIO()
+    bar = cli.ProgressBar(2.0, stream=stream, width=10, min_interval=0.0)
+    bar(0.5)
+    bar(1.0)
+    bar.close()
+    text = stream.getvalue()
+    assert "[#####-----]  50.0%" in text and "[##########] 100.0%" in text
+    assert text.endswith("\n")
+
+
+# ------------------------------------------------------------------------- paper
+def test_paper_prints_the_table(capsys, tmp_path):
+    out = tmp_path / "p"
+    code, stdout, err = run(
+        capsys, "paper", "--example", "2", "--out", str(out), "--duration", "0.3", "--no-figures"
+    )
+    assert code == 0, err
+    assert "paper" in stdout and "rasmc" in stdout and "q2" in stdout and "0.120" in stdout
+    assert {"result.npz", "metrics.json", "table.txt"} <= {p.name for p in out.iterdir()}
+
+
+def test_paper_friction_option(capsys, tmp_path):
+    out = tmp_path / "f"
+    code, stdout, err = run(
+        capsys,
+        "paper",
+        "--example",
+        "1",
+        "--out",
+        str(out),
+        "--duration",
+        "0.1",
+        "--no-figures",
+        "--friction",
+        "0.5,0.5,1,1",
+    )
+    assert code == 0, err
+    assert "[0.5, 0.5, 1.0, 1.0]" in stdout
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["paper", "--example", "3"], "invalid choice"),
+        (["paper"], "required"),
+        (["paper", "--example", "1", "--friction", "1,2"], "four non-negative numbers"),
+        (["paper", "--example", "1", "--friction", "a,b,c,d"], "four non-negative numbers"),
+    ],
+)
+def test_paper_bad_input(capsys, argv, message):
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and message in err
+
+
+# ----------------------------------------------------------------------- inspect
+def test_inspect_a_project_robot(capsys):
+    code, out, _ = run(capsys, "inspect", "two_link")
+    assert code == 0
+    assert "joint1" in out and "joint2" in out
+    assert "Full parameters (p = 26" in out
+    assert "Base parameters:" in out and "link1.Iyy" in out
+
+
+def test_inspect_json_and_locked_joints(capsys):
+    code, out, _ = run(capsys, "inspect", "two_link", "--locked-joints", "joint2", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["nv"] == 1 and [j["name"] for j in data["joints"]] == ["joint1"]
+    assert len(data["base_parameters"]) >= 1
+
+
+def test_inspect_a_urdf_path(capsys):
+    from rasmc.robots import robot_path
+
+    code, out, _ = run(capsys, "inspect", str(robot_path("two_link")), "--no-base")
+    assert code == 0 and "Base parameters" not in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["inspect", "robbie"], "No robot named 'robbie'"),
+        (["inspect", "missing/arm.urdf"], "URDF file not found"),
+        (["inspect", "two_link", "--locked-joints", "elbow"], "no joint named 'elbow'"),
+        (["inspect", "anymal"], "floating base"),
+    ],
+)
+def test_inspect_bad_input(capsys, argv, message):
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert_one_line_error(err)
+    assert message in err
+
+
+# ------------------------------------------------------------------ robots, presets
+def test_robots(capsys):
+    code, out, _ = run(capsys, "robots")
+    assert code == 0
+    assert "two_link" in out and "ur5" in out and "anymal (floating)" in out
+    code, out, _ = run(capsys, "robots", "--json")
+    data = json.loads(out)
+    erd = {r["name"]: r["floating_base"] for r in data["example_robot_data"]}
+    assert erd["ur5"] is False and erd["anymal"] is True
+    assert [r["name"] for r in data["project"]] == ["two_link"]
+
+
+def test_presets(capsys):
+    code, out, _ = run(capsys, "presets")
+    assert code == 0 and "paper_example1" in out and "paper_example2" in out
+
+
+# ---------------------------------------------------------------------------- viz
+@pytest.fixture(scope="module")
+def short_result(tmp_path_factory):
+    from rasmc.scenario import run_scenario
+
+    out = tmp_path_factory.mktemp("viz") / "result"
+    run_scenario("paper_example1", out, duration=0.3, figures=False)
+    return out
+
+
+def test_viz_exports_html(capsys, short_result, tmp_path):
+    page = tmp_path / "replay.html"
+    code, out, err = run(capsys, "viz", str(short_result), "--html", str(page), "--fps", "10")
+    assert code == 0, err
+    text = page.read_text(encoding="utf-8")
+    assert text.lstrip().lower().startswith("<!doctype html") or "<html" in text[:500].lower()
+    assert "two_link" in text
+
+
+def test_viz_live_without_browser_fails_with_1(capsys, short_result):
+    code, out, err = run(capsys, "viz", str(short_result), "--wait", "0.5")
+    assert code == 1
+    assert "127.0.0.1" in out  # the viewer's URL was printed
+    assert err.startswith("rasmc: viewer failed:") and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["viz", "no/such/dir"], "is not a result folder"),
+        (["viz", "."], "is not a result folder"),
+    ],
+)
+def test_viz_bad_input(capsys, argv, message):
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert_one_line_error(err)
+    assert message in err
+
+
+def test_viz_bad_speed(capsys, short_result):
+    code, _, err = run(capsys, "viz", str(short_result), "--speed", "0")
+    assert code == 2 and "expected a positive number" in err

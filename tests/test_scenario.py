@@ -1,0 +1,548 @@
+"""Scenario files: schema checks with key paths, building, presets == rasmc.paper, running."""
+
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from rasmc.exceptions import ScenarioError, SimulationInterrupted
+from rasmc.paper import computed_torque_baseline, run_example
+from rasmc.results import ARRAY_FIELDS, load_result
+from rasmc.robots import robot_path
+from rasmc.scenario import (
+    list_presets,
+    load_scenario,
+    preset_path,
+    run_scenario,
+    tomllib,
+)
+
+# A small valid scenario, the base of the error cases.
+BASE = {
+    "name": "t",
+    "robot": {"name": "two_link"},
+    "reference": {"kind": "constant", "q": [0.0, 0.0]},
+    "controller": {"type": "rasmc", "phi": 0.5, "theta_hat_E0": [0.72, 0.25, 0.32]},
+    "partition": {
+        "parameterization": "paper_two_link",
+        "estimated": ["alpha", "beta", "gamma"],
+        "robust_nominal": [0.5, 0.5, 1.0, 1.0],
+        "robust_bound": [0.3, 0.3, 0.5, 0.5],
+    },
+    "simulation": {"duration": 0.05, "q0_deg": [60.0, -60.0]},
+    "outputs": {"figures": False},
+}
+
+
+def with_(path: str, value, base=BASE) -> dict:
+    """A copy of ``base`` with the dotted key set (``...=DELETE`` removes it)."""
+    d = copy.deepcopy(base)
+    keys = path.split(".")
+    node = d
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+    if value is DELETE:
+        node.pop(keys[-1], None)
+    else:
+        node[keys[-1]] = value
+    return d
+
+
+DELETE = object()
+
+
+def assert_same_run(a, b) -> None:
+    assert a.n_steps == b.n_steps
+    for name in ARRAY_FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        assert np.array_equal(x, y, equal_nan=True), f"{name} differs"
+
+
+# ------------------------------------------------------------------------- presets
+def test_presets_are_package_data_and_load():
+    names = list_presets()
+    assert {"paper_example1", "paper_example2"} <= set(names)
+    for name in names:
+        path = preset_path(name)
+        assert path.is_file() and path.suffix == ".toml"
+        assert path.parent.name == "presets" and path.parent.parent.name == "rasmc"
+        sc = load_scenario(name)
+        assert sc.name == name
+        assert sc.description
+
+
+def test_unknown_preset_lists_them():
+    with pytest.raises(ScenarioError, match="paper_example1"):
+        load_scenario("paper_example9")
+
+
+def test_preset_example1_equals_run_example_sample_by_sample():
+    ours = run_scenario("paper_example1").result
+    paper = run_example(1).result
+    assert ours.n_steps == 6001
+    assert_same_run(ours, paper)
+
+
+def test_preset_example2_equals_run_example_across_the_switch():
+    # 3.5 s covers the disturbance and its bound switching at 3 s.
+    ours = run_scenario("paper_example2", duration=3.5).result
+    paper = run_example(2, duration=3.5).result
+    assert_same_run(ours, paper)
+
+
+def test_computed_torque_preset_is_the_paper_baseline():
+    objects = load_scenario("two_link_computed_torque").build()
+    baseline = computed_torque_baseline(1)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v, qd, vd, ad = rng.standard_normal((5, 2))
+        a = objects.controller.compute_torque(0.0, q, v, qd, vd, ad)
+        b = baseline.compute_torque(0.0, q, v, qd, vd, ad)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
+# ------------------------------------------------------------------- round trips
+def test_to_toml_round_trip_and_json(tmp_path):
+    for name in list_presets():
+        sc = load_scenario(name)
+        text = sc.to_toml()
+        again = load_scenario(tomllib.loads(text))
+        assert again == sc
+        json.dumps(sc.to_dict())  # JSON-serialisable
+        f = tmp_path / f"{name}.toml"
+        f.write_text(text)
+        assert load_scenario(f) == sc
+
+
+def test_scenario_is_frozen_and_read_only():
+    sc = load_scenario(BASE)
+    with pytest.raises(AttributeError):
+        sc.name = "x"
+    with pytest.raises(TypeError):
+        sc.controller["c"] = 1.0
+    assert isinstance(hash(sc), int)
+
+
+def test_defaults_are_filled_in():
+    sc = load_scenario(BASE)
+    assert sc.controller["c"] == 3.0 and sc.controller["form"] == "boundary_layer"
+    assert sc.simulation["control_period"] == 1e-3 and sc.simulation["integrator"] == "rk4"
+    assert sc.plant["saturate"] is True and sc.plant["disturbance"] == ()
+
+
+def test_with_overrides_dotted_and_nested():
+    sc = load_scenario(BASE)
+    a = sc.with_overrides({"simulation.duration": 0.5})
+    b = sc.with_overrides({"simulation": {"duration": 0.5}})
+    assert a == b and a.duration == 0.5 and a.simulation["q0_deg"] == (60.0, -60.0)
+    with pytest.raises(ScenarioError, match=r"^simulation\.duration: must be a positive number"):
+        sc.with_overrides({"simulation.duration": 0})
+
+
+def test_extends_a_file_relative_to_the_child(tmp_path):
+    (tmp_path / "sub").mkdir()
+    shutil.copy(robot_path("two_link"), tmp_path / "sub" / "arm.urdf")
+    parent = with_("robot", {"path": "arm.urdf"})
+    (tmp_path / "sub" / "parent.toml").write_text(Scenario_to_toml(parent))
+    (tmp_path / "child.toml").write_text(
+        'extends = "sub/parent.toml"\nname = "child"\n[controller]\nc = 4.0\n'
+    )
+    sc = load_scenario(tmp_path / "child.toml")
+    assert sc.name == "child" and sc.controller["c"] == 4.0
+    assert sc.controller["phi"] == 0.5  # merged from the parent
+    objects = sc.build()  # the URDF path stays relative to the parent's folder
+    assert objects.robot.nv == 2
+    saved = tmp_path / "elsewhere"
+    saved.mkdir()
+    (saved / "s.toml").write_text(sc.to_toml(relative_to=saved))
+    assert load_scenario(saved / "s.toml").build().robot.nv == 2
+
+
+def Scenario_to_toml(data: dict) -> str:
+    return load_scenario(data).to_toml()
+
+
+def test_extends_cycle_is_refused(tmp_path):
+    (tmp_path / "a.toml").write_text('extends = "b.toml"\n')
+    (tmp_path / "b.toml").write_text('extends = "a.toml"\n')
+    with pytest.raises(ScenarioError, match="cycle"):
+        load_scenario(tmp_path / "a.toml")
+
+
+def test_changing_the_controller_type_replaces_the_table():
+    sc = load_scenario({"extends": "paper_example1", "controller": {"type": "computed_torque"}})
+    assert set(sc.controller) == {"type", "kp", "kd", "include_friction", "model", "theta_hat_E0"}
+
+
+# ---------------------------------------------------------------- schema errors
+LOAD_ERRORS = [
+    (with_("colour", "red"), "colour: unknown key", "valid keys in the top level: controller"),
+    (
+        with_("controller.gama", 1.0),
+        "controller.gama: unknown key (did you mean 'gamma'?)",
+        "adapt, c, coriolis_bound, delta, disturbance_bound, form, gamma, phi, theta_hat_E0",
+    ),
+    (
+        with_("controller.gamma", -1),
+        "controller.gamma: must be a positive number or a list of positive numbers",
+        "got -1",
+    ),
+    (with_("controller.c", True), "controller.c: must be a positive number", "got true"),
+    (with_("controller.c", [1.0, -2.0]), "controller.c: must be", "got [1.0, -2.0]"),
+    (with_("simulation.duration", "6"), "simulation.duration: must be a positive number", "'6'"),
+    (with_("simulation.substeps", 2.5), "simulation.substeps: must be an integer >= 1", "2.5"),
+    (with_("simulation.integrator", "rk45"), "simulation.integrator: must be one of", "'rk4'"),
+    (with_("simulation.q0", [0.0, 0.0]), "simulation.q0_deg: give either q0", ""),
+    (
+        with_("controller.form", "sign"),
+        "controller.phi: must not be given when controller.form = 'sign'",
+        "",
+    ),
+    (with_("controller.phi", DELETE), "controller.phi: is required when", "boundary_layer"),
+    (with_("controller.type", "pid"), "controller.type: must be one of 'rasmc'", "'pid'"),
+    (
+        with_("controller.kp", 1.0),
+        "controller.kp: unknown key",
+        "valid keys in [controller] of type 'rasmc'",
+    ),
+    (
+        with_("controller.coriolis_bound", {"type": "nominal", "eta_bar": 1.0}),
+        "controller.coriolis_bound.eta_bar: unknown key",
+        "floor, margin, type",
+    ),
+    (
+        with_(
+            "controller.disturbance_bound",
+            [{"t_start": 1.0, "d1": 1.0}, {"t_start": 0.5, "d1": 1.0}],
+        ),
+        "controller.disturbance_bound[1].t_start: must be later than",
+        "",
+    ),
+    (
+        with_("controller.disturbance_bound", [{"d1": -1.0}]),
+        "controller.disturbance_bound[0].d1: must be a non-negative number",
+        "",
+    ),
+    (with_("robot", {"name": "two_link", "path": "x.urdf"}), "robot: give exactly one", ""),
+    (with_("robot.locked_joints", "joint2"), None, None),  # a single name is accepted
+    (with_("robot.fix_base", "yes"), "robot.fix_base: must be true or false", ""),
+    (with_("reference", DELETE), "reference: is required", ""),
+    (with_("reference.kind", "spline"), "reference.kind: must be one of", "'quintic'"),
+    (
+        with_("reference.t1", 1.0),
+        "reference.t1: unknown key",
+        "valid keys in a reference of kind 'constant': kind, q",
+    ),
+    (
+        with_("reference", {"kind": "quintic", "q0": [0, 0], "q1": [1, 1], "t0": 0}),
+        "reference.t1: is required",
+        "",
+    ),
+    (with_("reference.q", ["a", 0.0]), "reference.q[0]: must be a number", ""),
+    (
+        with_("plant.disturbance", [{"type": "sinusoidal", "amplitude": 1, "omega": 1}, {}]),
+        "plant.disturbance[1].type: is required",
+        "",
+    ),
+    (
+        with_("plant.disturbance", [{"type": "viscous"}]),
+        "plant.disturbance[0].zeta: is required",
+        "",
+    ),
+    (
+        with_("plant.disturbance", [{"type": "gust", "value": 1}]),
+        "plant.disturbance[0].type: must be one of",
+        "'sinusoidal'",
+    ),
+    (
+        with_("plant.disturbance", [{"type": "constant", "value": 1, "omega": 2}]),
+        "plant.disturbance[0].omega: unknown key",
+        "a disturbance of type 'constant'",
+    ),
+    (with_("plant.viscous", -0.1), "plant.viscous: must be a non-negative number", ""),
+    (with_("plant.noise", {"q": -1}), "plant.noise.q: must be a non-negative number", ""),
+    (with_("plant.payload", {"com": [0, 0, 0]}), "plant.payload.mass: is required", ""),
+    (
+        with_("plant.payload", {"mass": 1.0, "inertia": [1, 2]}),
+        "plant.payload.inertia: must be a list of 3 or 6 numbers",
+        "",
+    ),
+    (
+        with_("plant.payload", {"mass": 1.0, "pick_up_time": 2.0, "drop_time": 1.0}),
+        "plant.payload.drop_time: must be later than",
+        "",
+    ),
+    (
+        with_("partition.parameterization", "minimal"),
+        "partition.parameterization: must be one of 'base', 'full', 'paper_two_link'",
+        "",
+    ),
+    (
+        with_("partition", {"parameterization": "base", "r1": 1.0}),
+        "partition.r1: is only used",
+        "",
+    ),
+    (with_("partition.robust_bound", -1), "partition.robust_bound: must be", ""),
+    (
+        with_("partition", {"helper": "estimate_links"}),
+        "partition.links: is required",
+        "",
+    ),
+    (
+        with_("partition", {"helper": "default", "estimated": "all"}),
+        "partition.estimated: unknown key",
+        "valid keys in [partition] with helper = 'default'",
+    ),
+    (
+        with_("outputs.metrics_window", [2.0, 1.0]),
+        "outputs.metrics_window: must be a list [t_start, t_end]",
+        "",
+    ),
+    (with_("outputs", 3), "outputs: must be a table [outputs]", ""),
+]
+
+
+@pytest.mark.parametrize(("data", "start", "contains"), LOAD_ERRORS)
+def test_load_errors_name_the_key(data, start, contains):
+    if start is None:
+        load_scenario(data)
+        return
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(data)
+    msg = str(info.value)
+    assert msg.startswith(start), msg
+    assert contains in msg, msg
+    assert info.value.key_path == start.split(":")[0]
+    assert isinstance(info.value, ValueError)
+
+
+def test_gamma_message_of_the_brief():
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(with_("controller.gamma", [0.05, 0.05])).build()
+    assert str(info.value) == (
+        "controller.gamma: must be a positive number or a list of 3 positive numbers, "
+        "got [0.05, 0.05]"
+    )
+
+
+BUILD_ERRORS = [
+    (with_("robot.name", "robbie"), "robot.name: no robot named 'robbie'", "ur5"),
+    (with_("robot.locked_joints", ["elbow"]), "robot.locked_joints:", "'joint1'"),
+    (with_("robot", {"path": "no/such.urdf"}), "robot.path: URDF file not found", ""),
+    (with_("reference.q", [0.0, 0.0, 0.0]), "reference: has 3 joint coordinate(s)", "nv = 2"),
+    (with_("simulation.q0_deg", [1.0]), "simulation.q0_deg: must be a list of 2 numbers", ""),
+    (with_("simulation.v0", [0.0] * 3), "simulation.v0: must be a list of 2 numbers", ""),
+    (
+        with_("controller.c", [1.0, 2.0, 3.0]),
+        "controller.c: must be a positive number or a list of 2",
+        "",
+    ),
+    (
+        with_("controller.theta_hat_E0", [1.0]),
+        'controller.theta_hat_E0: must be "nominal" or a list of 3 numbers',
+        "alpha, beta, gamma",
+    ),
+    (
+        with_("controller.theta_hat_E0", {"delta": 1.0}),
+        "controller.theta_hat_E0.delta: is not an estimated parameter",
+        "",
+    ),
+    (
+        with_("partition.estimated", ["alpha", "zeta*"]),
+        "partition.estimated[1]: no parameter matches 'zeta*'",
+        "alpha, beta, gamma, v1",
+    ),
+    (
+        with_("partition.robust_bound", [0.3, 0.3]),
+        "partition.robust_bound: must be a list of 4 non-negative numbers",
+        "v1, v2, xi1, xi2",
+    ),
+    (
+        with_("partition.robust_nominal", {"v1": 0.5}),
+        "partition.robust_nominal: gives no value for v2, xi1, xi2",
+        "",
+    ),
+    (
+        with_("controller.gamma", [[1.0, 2.0], [2.0, 1.0]]),
+        "controller.gamma: must be a positive number, a list of 3 positive numbers or a 3×3",
+        "",
+    ),
+    (
+        with_("plant.payload", {"mass": 1.0, "frame": "nowhere"}),
+        "plant.payload.frame:",
+        "'tool'",
+    ),
+    (
+        with_("plant.payload", {"mass": 1.0, "frame": "base_link"}),
+        "plant.payload.frame:",
+        "fixed to the world",
+    ),
+    (
+        with_("plant.disturbance", [{"type": "constant", "value": [1.0, 2.0, 3.0]}]),
+        "plant.disturbance[0].value: must be a number or a list of 2 numbers",
+        "",
+    ),
+    (
+        {
+            "robot": {"name": "ur5"},
+            "reference": {"kind": "constant"},
+            "controller": {"phi": 0.2, "coriolis_bound": {"type": "paper_two_link"}},
+        },
+        "controller.coriolis_bound.type: 'paper_two_link' is for a two-joint arm",
+        "nv = 6",
+    ),
+    (
+        {
+            "robot": {"name": "ur5"},
+            "reference": {"kind": "constant"},
+            "controller": {"phi": 0.2},
+            "partition": {"parameterization": "paper_two_link"},
+        },
+        "partition.parameterization:",
+        "two-link",
+    ),
+]
+
+
+@pytest.mark.parametrize(("data", "start", "contains"), BUILD_ERRORS)
+def test_build_errors_name_the_key(data, start, contains):
+    sc = load_scenario(data)  # the schema is fine; the values do not fit the robot
+    with pytest.raises(ScenarioError) as info:
+        sc.build()
+    msg = str(info.value)
+    assert msg.startswith(start), msg
+    assert contains in msg, msg
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(ScenarioError, match="scenario file not found"):
+        load_scenario(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[robot\nname = 1\n")
+    with pytest.raises(ScenarioError, match="is not valid TOML"):
+        load_scenario(bad)
+    with pytest.raises(ScenarioError, match="neither a scenario file nor a preset"):
+        load_scenario("no_such_thing")
+
+
+# ------------------------------------------------------------------------ building
+def test_build_gives_the_objects():
+    objects = load_scenario("paper_example2").build()
+    assert type(objects.controller).__name__ == "RobustAdaptiveSMC"
+    assert objects.controller.partition.estimated == ("alpha", "beta", "gamma")
+    assert objects.plant.disturbance.to_dict()["type"] == "sum"
+    np.testing.assert_array_equal(objects.simulate_kwargs["q0"], np.deg2rad([60.0, -60.0]))
+    assert objects.simulate_kwargs["duration"] == 6.0
+    assert objects.controller.robot is objects.robot
+    assert objects.plant.robot is not objects.robot  # the plant is its own model
+
+
+def test_friction_overrides_and_noise():
+    data = with_(
+        "plant",
+        {
+            "viscous": [0.1, 0.2],
+            "coulomb": 0.3,
+            "coulomb_smoothing": 0.01,
+            "noise": {"q": 1e-4, "seed": 7},
+        },
+    )
+    objects = load_scenario(data).build()
+    np.testing.assert_array_equal(objects.plant.robot.damping, [0.1, 0.2])
+    np.testing.assert_array_equal(objects.plant.robot.friction, [0.3, 0.3])
+    np.testing.assert_array_equal(objects.robot.damping, [0.6, 0.4])  # nominal untouched
+    assert objects.plant.noise_q == 1e-4 and objects.plant.noise_seed == 7
+    assert objects.plant.coulomb_smoothing == 0.01
+
+
+def test_payload_picked_up_and_dropped():
+    data = with_(
+        "plant.payload",
+        {
+            "mass": 2.0,
+            "com": [0.1, 0.0, 0.0],
+            "inertia": [0.01, 0.0, 0.01, 0.0, 0.0, 0.01],
+            "pick_up_time": 0.5,
+            "drop_time": 1.0,
+        },
+    )
+    objects = load_scenario(data).build()
+    plant = objects.plant
+    mass = lambda r: sum(i.mass for i in r.model.inertias)  # noqa: E731
+    assert mass(plant.robot_at(0.0)) == pytest.approx(1.0)
+    assert mass(plant.robot_at(0.7)) == pytest.approx(3.0)
+    assert mass(plant.robot_at(1.5)) == pytest.approx(1.0)
+    carried = load_scenario(with_("plant.payload", {"mass": 2.0})).build().plant
+    assert mass(carried.robot) == pytest.approx(3.0) and not carried.events
+
+
+def test_partition_helper_on_the_payload_link():
+    data = {
+        "robot": {"name": "ur5"},
+        "plant": {"payload": {"mass": 1.0, "frame": "tool0"}},
+        "reference": {"kind": "constant"},
+        "controller": {"phi": 0.2},
+        "partition": {"helper": "estimate_links", "links": ["payload"]},
+    }
+    objects = load_scenario(data).build()
+    part = objects.controller.partition
+    assert 0 < part.n_estimated < part.parameterization.size
+    assert all(
+        "wrist_3_link" in part.parameterization.expressions[part.parameterization.index(n)]
+        for n in part.estimated
+        if "joint" not in n
+    )
+    # theta_hat_E0 = "nominal": the nominal robot's values
+    theta_E, _ = part.true_values(objects.robot, check=False)
+    np.testing.assert_array_equal(objects.controller.theta_hat_E0, theta_E)
+    # constant without q holds the reference posture
+    np.testing.assert_array_equal(objects.reference.q, objects.robot.q_reference)
+
+
+def test_patterns_select_estimated_parameters():
+    data = with_("partition", {"parameterization": "full", "estimated": ["link2.*"]})
+    data = with_("controller.theta_hat_E0", "nominal", data)
+    objects = load_scenario(data).build()
+    assert objects.controller.partition.estimated[0] == "link2.m"
+    assert objects.controller.partition.n_estimated == 10
+
+
+# ------------------------------------------------------------------------- running
+def test_run_writes_the_result_folder(tmp_path):
+    out = tmp_path / "run"
+    run = run_scenario("paper_example1", out, duration=0.2, figures=True)
+    names = {p.name for p in out.iterdir()}
+    assert {"result.npz", "scenario.json", "metrics.json", "scenario.toml", "table.txt"} <= names
+    assert {"figure.png", "position_errors.png", "torques.png"} <= names
+    loaded = load_result(out)
+    assert loaded.n_steps == run.result.n_steps == 201
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["completed"] is True and len(metrics["window"]["max_abs_error"]) == 2
+    assert metrics["window_fallback"] == [5.0, 6.0]  # [5, 6] s is not in a 0.2 s run
+    assert json.loads((out / "scenario.json").read_text())["scenario"]["scenario"]["name"] == (
+        "paper_example1"
+    )
+    again = load_scenario(out / "scenario.toml")
+    assert again.duration == 0.2 and again.controller == run.scenario.controller
+    assert "joint1" in run.table() and "joint2" in run.table()
+
+
+def test_interrupted_run_keeps_the_partial_result(tmp_path):
+    out = tmp_path / "partial"
+
+    def stop(fraction):
+        if fraction >= 0.3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SimulationInterrupted) as info:
+        run_scenario("paper_example1", out, duration=0.5, progress=stop)
+    partial = load_result(out)
+    assert not partial.completed
+    assert 100 <= partial.n_steps < 501
+    assert partial.n_steps == info.value.partial.n_steps
+    assert json.loads((out / "metrics.json").read_text())["completed"] is False
