@@ -27,11 +27,6 @@ from rasmc.trajectories import Constant, Sinusoid
 Q0 = np.deg2rad([60.0, -60.0])
 
 
-@pytest.fixture(scope="module")
-def two_link():
-    return rasmc.load_robot("two_link")
-
-
 # ----------------------------------------------------------------- the law itself
 def _paper_M_C_G(q, v):
     """The paper's analytic two-link model (corrected G), independent of Pinocchio."""

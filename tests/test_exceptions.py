@@ -57,11 +57,6 @@ PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 
 
 @pytest.fixture(scope="module")
-def two_link():
-    return rasmc.load_robot("two_link")
-
-
-@pytest.fixture(scope="module")
 def panda_locked():
     return rasmc.load_robot("panda", locked_joints=PANDA_FINGERS)
 

@@ -17,11 +17,6 @@ from rasmc.regressor import Regressor
 
 
 @pytest.fixture(scope="module")
-def ur5():
-    return rasmc.load_robot("ur5")
-
-
-@pytest.fixture(scope="module")
 def base(ur5):
     return base_parameters(Regressor(ur5))
 

@@ -19,16 +19,6 @@ PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 
 
 @pytest.fixture(scope="module")
-def ur5():
-    return rasmc.load_robot("ur5")
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return rasmc.load_robot("panda", locked_joints=PANDA_FINGERS)
-
-
-@pytest.fixture(scope="module")
 def kinova():
     return rasmc.load_robot("kinova")
 

@@ -23,16 +23,6 @@ from helpers import (
 
 
 @pytest.fixture(scope="module")
-def two_link():
-    return rasmc.load_robot("two_link")
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return rasmc.load_robot("ur5")
-
-
-@pytest.fixture(scope="module")
 def pendulum():
     return rasmc.load_robot("double_pendulum_continuous")
 

@@ -12,7 +12,6 @@ import math
 import numpy as np
 import pytest
 
-import rasmc
 from rasmc.exceptions import ConfigurationError, ShapeError, TrajectoryLimitError
 from rasmc.trajectories import (
     Constant,
@@ -27,16 +26,6 @@ from rasmc.trajectories import (
 )
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return rasmc.load_robot("ur5")
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return rasmc.load_robot("panda", locked_joints=PANDA_FINGERS)
 
 
 def _references() -> dict[str, Reference]:

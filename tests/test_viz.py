@@ -39,16 +39,6 @@ def browser():
         yield b
 
 
-@pytest.fixture(scope="module")
-def two_link():
-    return rasmc.load_robot("two_link")
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return rasmc.load_robot("ur5")
-
-
 @pytest.fixture(scope="module", autouse=True)
 def no_server_left():
     """After all the tests of this module, no meshcat server started by us is running."""

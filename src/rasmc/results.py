@@ -245,5 +245,3 @@ def to_jsonable(obj):
         return None if np.isnan(obj) else ("inf" if obj > 0 else "-inf")
     return obj
 
-
-_jsonable = to_jsonable  # old private name, kept while callers move to the public one

@@ -1701,9 +1701,9 @@ def _write_outputs(run: ScenarioRun, figures: bool) -> None:
     if d is None:
         return
     d.mkdir(parents=True, exist_ok=True)
-    from rasmc.results import _jsonable
+    from rasmc.results import to_jsonable
 
-    (d / "metrics.json").write_text(json.dumps(_jsonable(run.metrics), indent=2) + "\n")
+    (d / "metrics.json").write_text(json.dumps(to_jsonable(run.metrics), indent=2) + "\n")
     (d / "table.txt").write_text(run.table() + "\n")
     (d / "scenario.toml").write_text(run.scenario.to_toml(relative_to=d))
     if figures and run.result.n_steps > 1:
