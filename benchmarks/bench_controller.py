@@ -18,8 +18,8 @@ import pinocchio as pin
 
 import rasmc
 from rasmc.controllers import NominalCoriolisBound, RobustAdaptiveSMC
-from rasmc.parameters import Partition, base_parameters
 from rasmc.paper import paper_controller, run_example
+from rasmc.parameters import Partition, base_parameters
 from rasmc.regressor import Regressor
 
 
