@@ -349,8 +349,10 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
             f"\nBase parameters: {len(base)} of {len(full)} (QR with column pivoting on "
             "seeded random regressor samples); name = value = expression:"
         )
+        scale = max((abs(p["value"]) for p in base), default=0.0)
         for p in base:
-            print(f"  {p['name']} = {p['value']:.6g} = {p['expression']}")
+            value = p["value"] if abs(p["value"]) > 1e-12 * scale else 0.0  # round-off: 0
+            print(f"  {p['name']} = {value:.6g} = {p['expression']}")
     return EXIT_OK
 
 
