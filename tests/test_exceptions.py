@@ -15,6 +15,7 @@ from rasmc.exceptions import (
     MalformedURDFError,
     NoMovableJointError,
     RasmcError,
+    RobotLoadError,
     ShapeError,
     UnknownJointError,
     UnknownParameterError,
@@ -218,3 +219,36 @@ def test_locked_panda_keeps_reference_posture(panda_locked):
     assert np.all(q_ref >= robot.lower_position_limit)
     assert np.all(q_ref <= robot.upper_position_limit)
     assert q_ref[3] == pytest.approx(-2.35619, abs=1e-5)
+
+
+def test_example_robot_data_loader_failure_is_a_project_error(monkeypatch):
+    from example_robot_data.robots_loader import ROBOTS
+
+    class Broken:
+        def __init__(self):
+            raise ImportError("Building SDF models require something this machine lacks")
+
+    monkeypatch.setitem(ROBOTS, "broken_arm", Broken)
+    with pytest.raises(RobotLoadError, match=r"example-robot-data could not load 'broken_arm'"):
+        rasmc.load_robot("broken_arm")
+
+
+def test_fix_base_survives_a_failing_buildreducedmodel(monkeypatch):
+    """so100 ships with a free-flyer; if Pinocchio cannot lock it, the URDF is rebuilt."""
+    import numpy as np
+    import pinocchio
+
+    def refuse(*args, **kwargs):
+        raise ValueError("Several frames match the filter")
+
+    monkeypatch.setattr(pinocchio, "buildReducedModel", refuse)
+    robot = rasmc.load_robot("so100", fix_base=True)
+    assert robot.nv == 6
+    reg = rasmc.Regressor(robot)
+    rng = np.random.default_rng(2)
+    q, v, a = robot.random_configuration(rng), rng.normal(size=6), rng.normal(size=6)
+    tau = robot.inverse_dynamics(q, v, a) + robot.friction_torque(v)
+    assert np.allclose(reg.evaluate(q, v, a) @ reg.parameters(), tau, atol=1e-9)
+    # The other locked joints still go through buildReducedModel: its failure is named.
+    with pytest.raises(RobotLoadError, match=r"could not lock the joints \['gripper'\] of 'so100'"):
+        rasmc.load_robot("so100", fix_base=True, locked_joints=["gripper"])

@@ -255,7 +255,9 @@ def base_parameters(
     cols = np.arange(regressor.p)
     if include is not None:
         cols = np.array([regressor.index(n) for n in include], int)
-    W, _ = sample_regressor(regressor, n_samples=max(n_samples, 2 * len(cols)), seed=seed)
+    # At least twice as many rows as columns: enough for a generic rank, cheap for big trees.
+    n_states = max(n_samples, -(-2 * len(cols) // regressor.nv))
+    W, _ = sample_regressor(regressor, n_samples=n_states, seed=seed)
     W = W[:, cols]
     norms = np.linalg.norm(W, axis=0)
     live = norms > tolerance * max(norms.max(), 1e-300)  # columns that never act

@@ -31,6 +31,7 @@ from rasmc.exceptions import (
     FloatingBaseError,
     MalformedURDFError,
     NoMovableJointError,
+    RobotLoadError,
     ShapeError,
     UnknownJointError,
     UnknownRobotError,
@@ -219,7 +220,15 @@ class Robot:
 
         if name not in ROBOTS:
             raise UnknownRobotError(name, ROBOTS)
-        loader = ROBOTS[name]()
+        try:
+            loader = ROBOTS[name]()
+        except Exception as exc:  # the package's own loader failed (a bug or version clash)
+            raise RobotLoadError(
+                f"example-robot-data could not load {name!r}: {type(exc).__name__}: {exc}. "
+                "This is an error inside example-robot-data or Pinocchio for this robot; load "
+                "its URDF with Robot.from_urdf(path, package_dirs=...) instead, or pick another "
+                "robot."
+            ) from exc
         wrapper = loader.robot
         urdf_path = getattr(loader, "df_path", None)
         xml = Path(urdf_path).read_text() if urdf_path and Path(urdf_path).exists() else ""
@@ -279,7 +288,34 @@ class Robot:
                         f"of the full model of {name!r} before locking."
                     )
             geoms = [g for g in (visual_model, collision_model) if g is not None]
-            reduced = pin.buildReducedModel(model, geoms, sorted(set(lock_ids)), q0)
+            try:
+                reduced = pin.buildReducedModel(model, geoms, sorted(set(lock_ids)), q0)
+            except Exception as exc:  # Pinocchio refuses some models (e.g. duplicate names)
+                fixed = None
+                if lock_ids[:1] == [1] and _floating_root(model) is not None and source.urdf_xml:
+                    # Fall back to the URDF without its free-flyer (base at the world origin),
+                    # if that is the same robot (the loader did not reduce the model itself).
+                    fixed = _without_floating_root(model, source)
+                    if fixed[0].nv != model.nv - model.joints[1].nv:
+                        fixed = None
+                if fixed is not None:
+                    rest = [model.names[j] for j in lock_ids[1:]]
+                    return cls._finish(
+                        *fixed,
+                        name=name,
+                        source=source,
+                        q_reference=None,
+                        locked_joints=rest,
+                        q_locked=None,
+                        fix_base=False,
+                    )
+                locked = [model.names[j] for j in sorted(set(lock_ids))]
+                raise RobotLoadError(
+                    f"Pinocchio could not lock the joints {locked} of {name!r}: "
+                    f"{type(exc).__name__}: {exc}. Lock fewer joints, or edit the URDF (for "
+                    "example, give links and joints distinct names) and load it with "
+                    "Robot.from_urdf."
+                ) from exc
             # Keep the reference posture (or q_locked) of the joints that stay free.
             free = [j for j in range(1, model.njoints) if j not in lock_ids]
             q_reference = np.concatenate(
@@ -594,6 +630,27 @@ def _floating_root(model: pin.Model) -> str | None:
         if short in _FLOATING_JOINTS or short.startswith("JointModelFreeFlyer"):
             return short
     return None
+
+
+def _without_floating_root(model: pin.Model, source: _Source):
+    """The URDF's model without the free-flyer, with the per-joint data of ``model`` copied."""
+    fixed = pin.buildModelFromXML(source.urdf_xml)
+    dirs = list(source.package_dirs)
+    geoms = [
+        pin.buildGeomFromUrdfString(fixed, source.urdf_xml, kind, package_dirs=dirs)
+        for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
+    ]
+    for j in range(1, fixed.njoints):
+        name = fixed.names[j]
+        if not model.existJointName(name):
+            continue
+        src, dst = model.joints[model.getJointId(name)], fixed.joints[j]
+        vs, vd = slice(src.idx_v, src.idx_v + src.nv), slice(dst.idx_v, dst.idx_v + dst.nv)
+        for field in ("armature", "damping", "friction", "effortLimit", "velocityLimit"):
+            values = np.array(getattr(fixed, field))
+            values[vd] = np.array(getattr(model, field))[vs]
+            setattr(fixed, field, values)
+    return fixed, geoms[0], geoms[1]
 
 
 def _check_fixed_base(model: pin.Model, name: str) -> None:
