@@ -241,6 +241,10 @@ def test_examples_enter_and_stay_in_boundary_layer(example_runs, example):
     # θ̂ stays bounded (within a factor of a few of the true values) and finite
     assert np.all(np.isfinite(res.theta_hat))
     assert np.all(np.abs(res.theta_hat) <= 5 * np.abs(res.theta_true) + 1.0)
+    # the URDF's limits hold: no torque saturation, joint speeds below the velocity limit
+    robot = rasmc.load_robot("two_link")
+    assert not res.saturated.any()
+    assert np.all(np.abs(res.v) < robot.velocity_limit)
     # the reproduced precision is of the paper's order of magnitude (within 0.2 rad)
     assert np.all(np.array(run.metrics["precision"]) < 0.2)
 
