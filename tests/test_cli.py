@@ -335,3 +335,27 @@ def test_viz_bad_input(capsys, argv, message):
 def test_viz_bad_speed(capsys, short_result):
     code, _, err = run(capsys, "viz", str(short_result), "--speed", "0")
     assert code == 2 and "expected a positive number" in err
+
+
+# ------------------------------------------------------------------ examples
+def test_examples_command_runs_and_writes(capsys, tmp_path):
+    code, out, _ = run(
+        capsys, "examples", "panda_fourier", "--duration", "0.5", "-o", str(tmp_path)
+    )
+    assert code == 0
+    assert "computed_torque" in out and "rasmc" in out
+    folder = tmp_path / "panda_fourier"
+    for name in (
+        "metrics.json",
+        "comparison.png",
+        "rasmc/result.npz",
+        "computed_torque/result.npz",
+    ):
+        assert (folder / name).is_file(), name
+
+
+def test_examples_command_bad_name(capsys):
+    code, _, err = run(capsys, "examples", "ur6_dance")
+    assert code == 2
+    assert_one_line_error(err)
+    assert "unknown example(s) ['ur6_dance']" in err and "ur5_pick_and_place" in err

@@ -401,6 +401,20 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_examples(args: argparse.Namespace) -> int:
+    from rasmc.examples import EXAMPLES
+
+    unknown = [n for n in args.names if n not in EXAMPLES]
+    if unknown:
+        raise ScenarioError("", f"unknown example(s) {unknown}; the examples are {list(EXAMPLES)}")
+    for name in args.names or list(EXAMPLES):
+        out = Path(args.out) / name
+        result = EXAMPLES[name](duration=args.duration, out=out)
+        print(result.summary())
+        print(f"Wrote {out}\n")
+    return EXIT_OK
+
+
 def _viz_replay(robot, result, *, html, speed: float, open_browser: bool, fps: float, wait):
     """Thin adapter over :func:`rasmc.viz.replay` (one place to follow its API)."""
     from rasmc import viz
@@ -559,6 +573,18 @@ def build_parser() -> argparse.ArgumentParser:
         "presets", help="list the shipped scenarios", description="List the preset scenarios."
     )
     p.set_defaults(func=_cmd_presets)
+
+    p = sub.add_parser(
+        "examples",
+        help="run the worked any-URDF examples (UR5, Panda, Kinova)",
+        description="Run the worked examples of rasmc.examples: the paper's controller "
+        "against computed torque on the nominal model, with an unknown payload. Each writes "
+        "both result folders, metrics.json and figures under OUT/NAME.",
+    )
+    p.add_argument("names", nargs="*", metavar="NAME", help="examples to run (default: all)")
+    p.add_argument("-o", "--out", default="out/examples", help="output folder (out/examples)")
+    p.add_argument("--duration", type=_positive_float, default=6.0, metavar="S", help="seconds (6)")
+    p.set_defaults(func=_cmd_examples)
 
     p = sub.add_parser(
         "viz",
