@@ -396,3 +396,33 @@ def test_rk4_order_on_uncontrolled_swing(two_link):
     e1 = np.linalg.norm(final_state(4) - exact)
     e2 = np.linalg.norm(final_state(8) - exact)
     assert 12.0 < e1 / e2 < 20.0, e1 / e2
+
+
+def test_slotine_li_baseline_lyapunov_and_tracking(two_link):
+    """Slotine–Li on all seven paper parameters: V̇ = −Sᵀ K_D S in continuous time.
+
+    Sampled at T = 1e-4 s: per step ΔV ≤ −Sᵀ K_D S T + 5e-5 (the zero-order hold and the
+    Coulomb sgn flips inside a step; measured 1e-5), and the error converges.
+    """
+    from rasmc.controllers import SlotineLi
+    from rasmc.parameters import Partition, paper_two_link_parameters
+
+    par = paper_two_link_parameters(rasmc.Regressor(two_link))
+    ctrl = SlotineLi(
+        Partition(par, par.names),
+        c=3.0,
+        kd=10.0,
+        gamma=0.5,
+        theta_hat_E0=[0.72, 0.25, 0.32, 0.5, 0.5, 1.0, 1.0],
+    )
+    ref = Sinusoid([0.2, -0.1], [0.5, 0.4], [0.5, 0.7])
+    res = simulate(
+        ctrl, Plant(two_link.copy()), ref, 3.0, q0=[0.2, -0.1], control_period=1e-4, substeps=1
+    )
+    T = 1e-4
+    dissipation = 10.0 * np.sum(res.S**2, axis=1)[:-1] * T
+    assert np.all(np.diff(res.V) <= -dissipation + 5e-5)
+    assert res.V[-1] < 0.5 * res.V[0]
+    assert np.max(np.abs(res.e[res.t >= 2.0])) < 0.02
+    with pytest.raises(ConfigurationError, match=r"kd \(the damping gains K_D\)"):
+        SlotineLi(Partition(par, par.names), c=3.0, kd=-1.0, gamma=0.5, theta_hat_E0=np.zeros(7))

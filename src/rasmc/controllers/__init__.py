@@ -10,6 +10,7 @@ from rasmc.controllers.bounds import (
 )
 from rasmc.controllers.computed_torque import ComputedTorque
 from rasmc.controllers.robust_adaptive_smc import RobustAdaptiveSMC, sat
+from rasmc.controllers.slotine_li import SlotineLi
 
 __all__ = [
     "ComputedTorque",
@@ -20,6 +21,7 @@ __all__ = [
     "NominalCoriolisBound",
     "PaperTwoLinkCoriolisBound",
     "RobustAdaptiveSMC",
+    "SlotineLi",
     "ZeroCoriolisBound",
     "sat",
 ]
