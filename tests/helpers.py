@@ -148,3 +148,28 @@ def paper_G(q, g: float = G) -> np.ndarray:
 def paper_F(v) -> np.ndarray:
     """Friction of robots/two_link.urdf: viscous plus Coulomb."""
     return VISCOUS * v + COULOMB * np.sign(v)
+
+
+def paper_Y_E(q, v, a) -> np.ndarray:
+    """``∂(M a + C v + G)/∂(α, β, γ)`` of the analytic model, ``r1 = 1`` (shape (2, 3)).
+
+    From ``M11 = α + β + 2γ cos q2``, ``M12 = β + γ cos q2``, ``M22 = β``,
+    ``h = γ sin q2``, ``G1 = α g cos q1 + γ g cos(q1 + q2)``, ``G2 = γ g cos(q1 + q2)``.
+    """
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    g12 = G * np.cos(q[0] + q[1])
+    return np.array(
+        [
+            [
+                a[0] + G * np.cos(q[0]),
+                a[0] + a[1],
+                2 * c2 * a[0] + c2 * a[1] - s2 * (2 * v[0] * v[1] + v[1] ** 2) + g12,
+            ],
+            [0.0, a[0] + a[1], c2 * a[0] + s2 * v[0] ** 2 + g12],
+        ]
+    )
+
+
+def paper_Y_R(v) -> np.ndarray:
+    """The friction columns ``[v1 v2 ξ1 ξ2]`` (shape (2, 4))."""
+    return np.array([[v[0], 0.0, np.sign(v[0]), 0.0], [0.0, v[1], 0.0, np.sign(v[1])]])

@@ -11,6 +11,7 @@ import pinocchio as pin
 import pytest
 
 import rasmc
+from helpers import paper_C, paper_G, paper_M, paper_Y_E, paper_Y_R
 from rasmc.controllers import (
     ComputedTorque,
     Controller,
@@ -28,31 +29,6 @@ Q0 = np.deg2rad([60.0, -60.0])
 
 
 # ----------------------------------------------------------------- the law itself
-def _paper_M_C_G(q, v):
-    """The paper's analytic two-link model (corrected G), independent of Pinocchio."""
-    m1 = m2 = 0.5
-    r1, r2, g = 1.0, 0.8, 9.81
-    c2, s2 = np.cos(q[1]), np.sin(q[1])
-    M = np.array(
-        [
-            [
-                (m1 + m2) * r1**2 + m2 * r2**2 + 2 * m2 * r1 * r2 * c2,
-                m2 * r2**2 + m2 * r1 * r2 * c2,
-            ],
-            [m2 * r2**2 + m2 * r1 * r2 * c2, m2 * r2**2],
-        ]
-    )
-    h = m2 * r1 * r2 * s2
-    C = np.array([[-h * v[1], -h * (v[0] + v[1])], [h * v[0], 0.0]])
-    G = np.array(
-        [
-            (m1 + m2) * r1 * g * np.cos(q[0]) + m2 * r2 * g * np.cos(q[0] + q[1]),
-            m2 * r2 * g * np.cos(q[0] + q[1]),
-        ]
-    )
-    return M, C, G
-
-
 def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d3=0.0):
     """Eqs. (10)-(12)/(23)-(25) written out for the two-link arm with the paper's α, β, γ."""
     c, delta, A = 3.0, 2.0, np.array([0.3, 0.3, 0.5, 0.5])
@@ -60,23 +36,7 @@ def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d3=0.0):
     e, ed = q - q_d, v - v_d
     S = ed + c * e
     ar = a_d - c * ed
-    g = 9.81
-    c2, s2 = np.cos(q[1]), np.sin(q[1])
-    # Y_E = ∂(M a_r + C v + G)/∂(α, β, γ) of the analytic model with r1 = 1:
-    # M11 = α + β + 2γ cos q2, M12 = β + γ cos q2, M22 = β, h = γ sin q2,
-    # G1 = α g cos q1 + γ g cos(q1 + q2), G2 = γ g cos(q1 + q2).
-    g12 = g * np.cos(q[0] + q[1])
-    Y_E = np.array(
-        [
-            [
-                ar[0] + g * np.cos(q[0]),
-                ar[0] + ar[1],
-                2 * c2 * ar[0] + c2 * ar[1] - s2 * (2 * v[0] * v[1] + v[1] ** 2) + g12,
-            ],
-            [0.0, ar[0] + ar[1], c2 * ar[0] + s2 * v[0] ** 2 + g12],
-        ]
-    )
-    Y_R = np.array([[v[0], 0, np.sign(v[0]), 0], [0, v[1], 0, np.sign(v[1])]])
+    Y_E, Y_R = paper_Y_E(q, v, ar), paper_Y_R(v)
     if phi is None:
         sw, Sa = np.sign(S), S
     else:
@@ -94,7 +54,7 @@ def test_hand_regressor_matches_analytic_model():
     rng = np.random.default_rng(3)
     for _ in range(5):
         q, v, a = rng.uniform(-2, 2, 2), rng.normal(size=2), rng.normal(size=2)
-        M, C, G = _paper_M_C_G(q, v)
+        M, C, G = paper_M(q), paper_C(q, v), paper_G(q)
         # e = 0, ė = 0 -> S = 0 and a_r = a; a huge φ makes sat(S/φ) = 0: feed-forward only
         tau_ff, *_ = _hand_law(q, v, q, v, a, np.array([1.0, 0.32, 0.4]), phi=1e9)
         expected = M @ a + C @ v + G + 0.5 * v + 1.0 * np.sign(v)

@@ -1,10 +1,11 @@
 """Section V re-implemented from the paper alone, compared with rasmc sample by sample.
 
-This file uses neither Pinocchio nor rasmc's controller, regressor or simulator: the arm is
-the paper's analytic model (with the corrected G), the law is eqs. (23)–(25) written out by
-hand for α, β, γ, and the plant is integrated with a hand-written RK4. It uses the same
-discretisation as rasmc's documented one (a 1 kHz controller with zero-order hold, 10 RK4
-steps per period, forward-Euler adaptation), so the two must agree to round-off growth.
+This file uses neither Pinocchio nor rasmc's controller, regressor or simulator. The arm is
+the paper's analytic model with the corrected G (from tests/helpers.py), the law is eqs.
+(23)–(25) written out by hand for α, β, γ, and the plant is integrated with a hand-written
+RK4. It uses the same discretisation as rasmc's documented one (a 1 kHz controller with
+zero-order hold, 10 RK4 steps per period, forward-Euler adaptation), so the two must agree
+to round-off growth.
 """
 
 from __future__ import annotations
@@ -12,35 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from helpers import paper_C, paper_F, paper_G, paper_M, paper_Y_E, paper_Y_R
 from rasmc.paper import run_example
-
-M1 = M2 = 0.5
-R1, R2, G0 = 1.0, 0.8, 9.81
-VISC = np.array([0.6, 0.4])  # the plant's true friction (robots/two_link.urdf)
-COUL = np.array([1.2, 0.8])
 
 
 def plant_accel(q, v, tau, d):
-    c2, s2 = np.cos(q[1]), np.sin(q[1])
-    M = np.array(
-        [
-            [
-                (M1 + M2) * R1**2 + M2 * R2**2 + 2 * M2 * R1 * R2 * c2,
-                M2 * R2**2 + M2 * R1 * R2 * c2,
-            ],
-            [M2 * R2**2 + M2 * R1 * R2 * c2, M2 * R2**2],
-        ]
-    )
-    h = M2 * R1 * R2 * s2
-    Cv = np.array([-h * (2 * v[0] * v[1] + v[1] ** 2), h * v[0] ** 2])
-    G = np.array(
-        [
-            (M1 + M2) * R1 * G0 * np.cos(q[0]) + M2 * R2 * G0 * np.cos(q[0] + q[1]),
-            M2 * R2 * G0 * np.cos(q[0] + q[1]),
-        ]
-    )
-    F = VISC * v + COUL * np.sign(v)
-    return np.linalg.solve(M, tau + d - Cv - G - F)
+    rhs = tau + d - paper_C(q, v) @ v - paper_G(q) - paper_F(v)
+    return np.linalg.solve(paper_M(q), rhs)
 
 
 def disturbance(example, t, v):
@@ -55,19 +34,7 @@ def control(example, t, q, v, theta):
     e, ed = q, v  # q_d = v_d = a_d = 0
     S = ed + c * e
     ar = -c * ed
-    c2, s2 = np.cos(q[1]), np.sin(q[1])
-    g12 = G0 * np.cos(q[0] + q[1])
-    Y_E = np.array(
-        [
-            [
-                ar[0] + G0 * np.cos(q[0]),
-                ar[0] + ar[1],
-                2 * c2 * ar[0] + c2 * ar[1] - s2 * (2 * v[0] * v[1] + v[1] ** 2) + g12,
-            ],
-            [0.0, ar[0] + ar[1], c2 * ar[0] + s2 * v[0] ** 2 + g12],
-        ]
-    )
-    Y_R = np.array([[v[0], 0, np.sign(v[0]), 0], [0, v[1], 0, np.sign(v[1])]])
+    Y_E, Y_R = paper_Y_E(q, v, ar), paper_Y_R(v)
     sat = np.clip(S / phi, -1, 1)
     S_phi = S - phi * sat
     f = np.array([[abs(v[1]), abs(v[0] + v[1])], [abs(v[0]), 0.0]])  # η̄ = 1
