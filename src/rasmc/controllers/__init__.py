@@ -13,6 +13,7 @@ from rasmc.controllers.robust_adaptive_smc import RobustAdaptiveSMC, sat
 from rasmc.controllers.slotine_li import SlotineLi
 
 __all__ = [
+    "AdaptiveController",
     "ComputedTorque",
     "ControlStep",
     "Controller",

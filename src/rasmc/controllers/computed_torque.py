@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rasmc._validation import as_vector
 from rasmc.controllers.base import Controller, ControlStep
-from rasmc.controllers.robust_adaptive_smc import _positive_vector
 from rasmc.exceptions import ShapeError
 from rasmc.parameters import Parameterization
 from rasmc.robot import Robot
@@ -39,8 +39,8 @@ class ComputedTorque(Controller):
 
     def __init__(self, robot: Robot, *, kp=9.0, kd=6.0, include_friction: bool = True) -> None:
         super().__init__(robot)
-        self.kp = _positive_vector(kp, robot.nv, "kp")
-        self.kd = _positive_vector(kd, robot.nv, "kd")
+        self.kp = as_vector(kp, robot.nv, "kp", sign="positive")
+        self.kd = as_vector(kd, robot.nv, "kd", sign="positive")
         self.include_friction = include_friction
         self._parameterization: Parameterization | None = None
         self._theta: np.ndarray | None = None

@@ -24,9 +24,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from rasmc._validation import as_vector
-from rasmc.controllers.base import Controller, ControlStep
+from rasmc.controllers.adaptive import AdaptiveController
+from rasmc.controllers.base import ControlStep
 from rasmc.controllers.bounds import CoriolisBound, DisturbanceBound, NominalCoriolisBound
-from rasmc.exceptions import ConfigurationError, ShapeError
+from rasmc.exceptions import ShapeError
 from rasmc.parameters import Partition
 
 __all__ = ["RobustAdaptiveSMC", "sat"]
@@ -37,31 +38,7 @@ def sat(x: np.ndarray) -> np.ndarray:
     return np.clip(x, -1.0, 1.0)
 
 
-def _positive_vector(value, n: int, what: str) -> np.ndarray:
-    return as_vector(value, n, what, sign="positive")
-
-
-def _gamma_matrix(gamma, L: int) -> np.ndarray:
-    G = np.asarray(gamma, float)
-    if G.ndim == 0 or G.ndim == 1:
-        G = np.diag(np.broadcast_to(G, (L,)).astype(float)) if G.ndim == 0 or G.size == L else G
-    if G.shape != (L, L):
-        raise ShapeError(
-            f"Gamma must be a scalar, a vector ({L},) or a matrix ({L}, {L}) for the {L} "
-            f"estimated parameters; got shape {np.asarray(gamma).shape}."
-        )
-    if not np.all(np.isfinite(G)) or not np.allclose(G, G.T, rtol=1e-12, atol=1e-14):
-        raise ConfigurationError("Gamma must be a finite symmetric matrix (eq. (12)).")
-    eig = np.linalg.eigvalsh(G) if L else np.ones(1)
-    if np.any(eig <= 0):
-        raise ConfigurationError(
-            f"Gamma must be symmetric positive definite; its eigenvalues are {eig.tolist()}. "
-            "Use e.g. gamma=0.05 (0.05·I) or a diagonal with positive entries."
-        )
-    return G
-
-
-class RobustAdaptiveSMC(Controller):
+class RobustAdaptiveSMC(AdaptiveController):
     """Robust adaptive sliding-mode control for any URDF and any partition.
 
     Args:
@@ -94,24 +71,12 @@ class RobustAdaptiveSMC(Controller):
         disturbance_bound: DisturbanceBound | None = None,
         adapt: bool = True,
     ) -> None:
-        robot = partition.parameterization.regressor.robot
-        super().__init__(robot)
-        n, L = robot.nv, partition.n_estimated
-        self.partition = partition
-        self.c = _positive_vector(c, n, "c (the sliding-surface gains C_s)")
-        self.delta = _positive_vector(delta, n, "delta (the margins of eq. (21))")
-        self.phi = None if phi is None else _positive_vector(phi, n, "phi (boundary layer)")
-        self.gamma = _gamma_matrix(gamma, L)
-        th0 = np.asarray(theta_hat_E0, float).reshape(-1)
-        if th0.shape != (L,):
-            raise ShapeError(
-                f"theta_hat_E0 has {th0.size} values; the estimated group "
-                f"{list(partition.estimated)} has {L}."
-            )
-        if not np.all(np.isfinite(th0)):
-            raise ConfigurationError(f"theta_hat_E0 must be finite; got {th0.tolist()}.")
-        self.theta_hat_E0 = th0
-        self.theta_hat_R = partition.robust_nominal.copy()
+        super().__init__(partition, c=c, gamma=gamma, theta_hat_E0=theta_hat_E0, adapt=adapt)
+        robot, n = self.robot, self.robot.nv
+        self.delta = as_vector(delta, n, "delta (the margins of eq. (21))", sign="positive")
+        self.phi = (
+            None if phi is None else as_vector(phi, n, "phi (boundary layer)", sign="positive")
+        )
         self.A = partition.robust_bound.copy()
         self.coriolis_bound = coriolis_bound or NominalCoriolisBound(robot, margin=0.5)
         self.disturbance_bound = disturbance_bound or DisturbanceBound.zero(n)
@@ -120,25 +85,6 @@ class RobustAdaptiveSMC(Controller):
                 f"The disturbance bound is for {self.disturbance_bound.nv} joints; "
                 f"the robot has {n}."
             )
-        self.adapt = bool(adapt)
-        self.reset()
-
-    # ------------------------------------------------------------------ state
-    def reset(self) -> None:
-        """Back to ``θ̂_E(0)``."""
-        super().reset()
-        self._theta_hat = self.theta_hat_E0.copy()
-        self._rate = np.zeros_like(self._theta_hat)
-        self._t_prev: float | None = None
-
-    @property
-    def theta_hat(self) -> np.ndarray:
-        """Current ``θ̂_E``, shape ``(L,)`` (a copy)."""
-        return self._theta_hat.copy()
-
-    @property
-    def estimated_names(self) -> tuple[str, ...]:
-        return self.partition.estimated
 
     @property
     def boundary_layer(self) -> bool:
@@ -148,10 +94,7 @@ class RobustAdaptiveSMC(Controller):
     # ---------------------------------------------------------------- the law
     def compute_torque(self, t, q, v, q_d, v_d, a_d):
         """The torque of eq. (10)/(23) at ``t``; also advances ``θ̂_E`` (forward Euler)."""
-        if self._t_prev is not None and self.adapt:
-            self._theta_hat = self._theta_hat + (t - self._t_prev) * self._rate
-        self._t_prev = float(t)
-        theta_E = self._theta_hat
+        theta_E = self._advance(t)
 
         e, e_dot = self._errors(q, v, q_d, v_d)
         S = e_dot + self.c * e  # eq. (8)
@@ -171,7 +114,7 @@ class RobustAdaptiveSMC(Controller):
             + self.delta
         )  # eq. (21) / (24)
         tau = Y_E @ theta_E + Y_R @ self.theta_hat_R - k * switch  # eq. (10) / (23)
-        self._rate = -self.gamma @ (Y_E.T @ S_adapt)  # eq. (12) / (25)
+        self._set_rate(Y_E, S_adapt)  # eq. (12) / (25)
         self.last_step = ControlStep(tau, e, e_dot, S, theta_E.copy(), k)
         return tau
 

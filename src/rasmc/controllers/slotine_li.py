@@ -17,15 +17,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from rasmc.controllers.base import Controller, ControlStep
-from rasmc.controllers.robust_adaptive_smc import _gamma_matrix, _positive_vector
-from rasmc.exceptions import ShapeError
+from rasmc._validation import as_vector
+from rasmc.controllers.adaptive import AdaptiveController
+from rasmc.controllers.base import ControlStep
 from rasmc.parameters import Partition
 
 __all__ = ["SlotineLi"]
 
 
-class SlotineLi(Controller):
+class SlotineLi(AdaptiveController):
     """Slotine–Li adaptive controller on a partition (``θ_R`` held at its nominal value).
 
     Args:
@@ -39,51 +39,20 @@ class SlotineLi(Controller):
     name = "slotine_li"
 
     def __init__(self, partition: Partition, *, c, kd, gamma, theta_hat_E0) -> None:
-        robot = partition.parameterization.regressor.robot
-        super().__init__(robot)
-        n, L = robot.nv, partition.n_estimated
-        self.partition = partition
-        self.c = _positive_vector(c, n, "c (the sliding-surface gains C_s)")
-        self.kd = _positive_vector(kd, n, "kd (the damping gains K_D)")
-        self.gamma = _gamma_matrix(gamma, L)
-        th0 = np.asarray(theta_hat_E0, float).reshape(-1)
-        if th0.shape != (L,):
-            raise ShapeError(
-                f"theta_hat_E0 has {th0.size} values; the estimated group "
-                f"{list(partition.estimated)} has {L}."
-            )
-        self.theta_hat_E0 = th0
-        self.theta_hat_R = partition.robust_nominal.copy()
+        super().__init__(partition, c=c, gamma=gamma, theta_hat_E0=theta_hat_E0)
+        self.kd = as_vector(kd, self.robot.nv, "kd (the damping gains K_D)", sign="positive")
         self.phi = None  # no boundary layer: the simulator logs V of eq. (13) form
-        self.reset()
-
-    def reset(self) -> None:
-        """Back to ``θ̂_E(0)``."""
-        super().reset()
-        self._theta_hat = self.theta_hat_E0.copy()
-        self._rate = np.zeros_like(self._theta_hat)
-        self._t_prev: float | None = None
-
-    @property
-    def theta_hat(self) -> np.ndarray:
-        return self._theta_hat.copy()
-
-    @property
-    def estimated_names(self) -> tuple[str, ...]:
-        return self.partition.estimated
 
     def compute_torque(self, t, q, v, q_d, v_d, a_d):
-        if self._t_prev is not None:
-            self._theta_hat = self._theta_hat + (t - self._t_prev) * self._rate
-        self._t_prev = float(t)
+        theta_E = self._advance(t)
         e, e_dot = self._errors(q, v, q_d, v_d)
         S = e_dot + self.c * e
         v_r = v_d - self.c * e
         a_r = a_d - self.c * e_dot
         Y_E, Y_R = self.partition.evaluate(q, v, a_r, v_ref=v_r)
-        tau = Y_E @ self._theta_hat + Y_R @ self.theta_hat_R - self.kd * S
-        self._rate = -self.gamma @ (Y_E.T @ S)
-        self.last_step = ControlStep(tau, e, e_dot, S, self._theta_hat.copy(), np.zeros(len(S)))
+        tau = Y_E @ theta_E + Y_R @ self.theta_hat_R - self.kd * S
+        self._set_rate(Y_E, S)
+        self.last_step = ControlStep(tau, e, e_dot, S, theta_E.copy(), np.zeros(len(S)))
         return tau
 
     def to_dict(self) -> dict:
