@@ -52,6 +52,19 @@ def test_panda_unknown_payload():
     assert ct > 3.0 * smc, (smc, ct)
 
 
+def test_panda_with_unknown_friction_keeps_eq27():
+    """With friction too, eq. (27) holds: V_φ never rises by more than the sampling's O(T²).
+
+    The layer itself may be left again after a first entry: the theorem bounds
+    V_φ = ½ S_φᵀ M S_φ + ½ θ̃ᵀ Γ⁻¹ θ̃, and while θ̂_E moves one term pays for the other.
+    """
+    ex = panda_fourier(duration=2.5)
+    res = ex.results["rasmc"]
+    assert np.max(np.diff(res.V_phi)) < 1e-4
+    assert res.V_phi[-1] < res.V_phi[0]
+    assert ex.max_error("computed_torque") > 3.0 * ex.max_error("rasmc")
+
+
 def test_kinova_continuous_joints_pick_and_drop():
     ex = kinova_pick_and_drop()  # 6 s, pick up at 1.5 s, drop at 4 s
     robot = rasmc.load_robot("kinova")
