@@ -152,15 +152,22 @@ class _Dynamics:
         self.continuous = robot.has_continuous_joints
         self.q0 = pin.neutral(robot.model)
         self.smoothing = float(smoothing)
+        # Skip the terms that are zero on this plant (the hot loop calls accel 4× a step).
+        self.no_disturbance = isinstance(disturbance, ZeroDisturbance)
+        self.has_viscous = bool(np.any(self.damping))
+        self.has_coulomb = bool(np.any(self.coulomb))
 
     def coords(self, q):
         return pin.difference(self.model, self.q0, q) if self.continuous else q
 
     def accel(self, t, q, v, tau):
-        d = self.disturbance(t, self.coords(q), v)
-        slip = np.tanh(v / self.smoothing) if self.smoothing else np.sign(v)
-        friction = self.damping * v + self.coulomb * slip
-        return pin.aba(self.model, self.data, q, v, tau + d - friction)
+        u = tau if self.no_disturbance else tau + self.disturbance(t, self.coords(q), v)
+        if self.has_viscous:
+            u = u - self.damping * v
+        if self.has_coulomb:
+            slip = np.tanh(v / self.smoothing) if self.smoothing else np.sign(v)
+            u = u - self.coulomb * slip
+        return pin.aba(self.model, self.data, q, v, u)
 
     def integrate(self, q, dq):
         """``q ⊕ dq`` (plain addition where the configuration space is a vector space)."""
@@ -168,18 +175,16 @@ class _Dynamics:
 
     def step(self, integrator: str, t, q, v, tau, h):
         if integrator == "rk4":
+            hh = 0.5 * h
             a1 = self.accel(t, q, v, tau)
-            v2 = v + 0.5 * h * a1
-            q2 = self.integrate(q, 0.5 * h * v)
-            a2 = self.accel(t + 0.5 * h, q2, v2, tau)
-            v3 = v + 0.5 * h * a2
-            q3 = self.integrate(q, 0.5 * h * v2)
-            a3 = self.accel(t + 0.5 * h, q3, v3, tau)
+            v2 = v + hh * a1
+            a2 = self.accel(t + hh, self.integrate(q, hh * v), v2, tau)
+            v3 = v + hh * a2
+            a3 = self.accel(t + hh, self.integrate(q, hh * v2), v3, tau)
             v4 = v + h * a3
-            q4 = self.integrate(q, h * v3)
-            a4 = self.accel(t + h, q4, v4, tau)
-            q_new = self.integrate(q, (h / 6.0) * (v + 2 * v2 + 2 * v3 + v4))
-            v_new = v + (h / 6.0) * (a1 + 2 * a2 + 2 * a3 + a4)
+            a4 = self.accel(t + h, self.integrate(q, h * v3), v4, tau)
+            q_new = self.integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
+            v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
             return q_new, v_new
         a = self.accel(t, q, v, tau)
         if integrator == "euler":
