@@ -28,10 +28,6 @@ __all__ = [
 ]
 
 
-def _vec(x, nv: int, what: str) -> np.ndarray:
-    return as_vector(x, nv, what)
-
-
 class Disturbance(ABC):
     """``d(t, q, v)``, shape ``(nv,)`` [N·m]."""
 
@@ -67,7 +63,7 @@ class ConstantDisturbance(Disturbance):
 
     def __init__(self, value, nv: int, t_start: float = 0.0) -> None:
         self.nv = int(nv)
-        self.value = _vec(value, nv, "value")
+        self.value = as_vector(value, nv, "value")
         self.t_start = float(t_start)
 
     def __call__(self, t, q, v):
@@ -87,9 +83,9 @@ class SinusoidalDisturbance(Disturbance):
 
     def __init__(self, amplitude, omega, nv: int, phase=0.0) -> None:
         self.nv = int(nv)
-        self.amplitude = _vec(amplitude, nv, "amplitude")
-        self.omega = _vec(omega, nv, "omega")
-        self.phase = _vec(phase, nv, "phase")
+        self.amplitude = as_vector(amplitude, nv, "amplitude")
+        self.omega = as_vector(omega, nv, "omega")
+        self.phase = as_vector(phase, nv, "phase")
 
     def __call__(self, t, q, v):
         return self.amplitude * np.sin(self.omega * t + self.phase)
@@ -109,7 +105,7 @@ class ViscousDisturbance(Disturbance):
 
     def __init__(self, zeta, nv: int, t_start: float = 0.0) -> None:
         self.nv = int(nv)
-        self.zeta = _vec(zeta, nv, "zeta")
+        self.zeta = as_vector(zeta, nv, "zeta")
         self.t_start = float(t_start)
 
     def __call__(self, t, q, v):
@@ -134,7 +130,7 @@ class MultisineDisturbance(Disturbance):
 
     def __init__(self, amplitude, nv: int, f_min=0.5, f_max=5.0, n_tones=5, seed=0) -> None:
         self.nv = int(nv)
-        self.amplitude = _vec(amplitude, nv, "amplitude")
+        self.amplitude = as_vector(amplitude, nv, "amplitude")
         if not 0 < f_min <= f_max:
             raise ConfigurationError(f"Need 0 < f_min <= f_max; got f_min={f_min}, f_max={f_max}.")
         self.f_min, self.f_max, self.n_tones, self.seed = (

@@ -151,13 +151,11 @@ class Parameterization:
         except KeyError:
             raise UnknownParameterError(name, self.names) from None
 
-    def columns(self, Y_full: np.ndarray, which: np.ndarray | None = None) -> np.ndarray:
-        """``Y_full · P`` (or only the columns ``which``), shape ``(nv, k)``."""
+    def columns(self, Y_full: np.ndarray) -> np.ndarray:
+        """``Y_full · P``, shape ``(nv, k)`` (by indexing when ``P`` selects columns)."""
         if self._selection is not None:
-            sel = self._selection if which is None else self._selection[which]
-            return Y_full[:, sel]
-        P = self.matrix if which is None else self.matrix[:, which]
-        return Y_full @ P
+            return Y_full[:, self._selection]
+        return Y_full @ self.matrix
 
     def evaluate(self, q, v, a, v_ref=None) -> np.ndarray:
         """This parameterisation's regressor at one state, shape ``(nv, k)``."""

@@ -111,13 +111,6 @@ class SimulationResult:
             mask &= self.t <= t_end + 1e-12
         return mask
 
-    def truncated(self, n: int) -> SimulationResult:
-        """The first ``n`` rows (used for partial results)."""
-        kw = {name: getattr(self, name)[:n] for name in ARRAY_FIELDS}
-        return SimulationResult(
-            **kw, scenario=self.scenario, names=self.names, info=dict(self.info)
-        )
-
     # ---------------------------------------------------------------- metrics
     def metrics(self, t_start: float | None = None, t_end: float | None = None) -> dict:
         """Tracking and effort figures over a window (default: the whole run).
