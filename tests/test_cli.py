@@ -12,7 +12,7 @@ from rasmc import cli
 from rasmc.cli import main
 from rasmc.results import load_result
 
-COMMANDS = ("run", "paper", "inspect", "robots", "presets", "viz")
+COMMANDS = ("run", "paper", "inspect", "robots", "presets", "schema", "viz")
 
 
 def run(capsys, *argv):
@@ -67,7 +67,8 @@ def test_run_preset_writes_everything(capsys, tmp_path):
     names = {p.name for p in out.iterdir()}
     assert {"result.npz", "scenario.json", "metrics.json", "scenario.toml", "figure.png"} <= names
     assert "joint1" in stdout and "max|e|" in stdout
-    assert "100.0%" in err and "[" in err  # the progress bar
+    assert "100.0%" in err and "ETA" in err  # the progress bar (one line when piped)
+    assert "\x1b[" not in stdout + err  # no colour or cursor codes when not a terminal
     assert load_result(out).n_steps == 201
 
 
@@ -178,17 +179,17 @@ def test_interrupted_run_exits_130_and_keeps_the_partial_result(capsys, tmp_path
     assert 0 < partial.n_steps < 401
 
 
-def test_progress_bar_draws_and_ends_its_line():
+def test_progress_bar_reports_time_and_ends_its_line():
     import io
 
     stream = io.StringIO()
-    bar = cli.ProgressBar(2.0, stream=stream, width=10, min_interval=0.0)
+    bar = cli.ProgressBar(2.0, stream=stream, description="ex")
     bar(0.5)
     bar(1.0)
     bar.close()
     text = stream.getvalue()
-    assert "[#####-----]  50.0%" in text and "[##########] 100.0%" in text
-    assert text.endswith("\n")
+    assert "ex" in text and "100.0%" in text and "t = 2.00/2.00 s" in text and "ETA" in text
+    assert text.endswith("\n") and "\x1b[" not in text
 
 
 # ------------------------------------------------------------------------- paper

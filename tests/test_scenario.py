@@ -546,3 +546,55 @@ def test_interrupted_run_keeps_the_partial_result(tmp_path):
     assert 100 <= partial.n_steps < 501
     assert partial.n_steps == info.value.partial.n_steps
     assert json.loads((out / "metrics.json").read_text())["completed"] is False
+
+
+# ------------------------------------------------------------------- JSON Schema
+def _cli_schema(capsys) -> dict:
+    from rasmc.cli import main
+
+    assert main(["schema"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_cli_schema_validates_every_preset_and_resolved_file(capsys):
+    import jsonschema  # in the test extra
+
+    schema = _cli_schema(capsys)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    for name in list_presets():
+        raw = tomllib.loads(preset_path(name).read_text())
+        errors = list(validator.iter_errors(raw))
+        assert not errors, (name, [e.message for e in errors])
+        resolved = tomllib.loads(load_scenario(name).to_toml())
+        assert not list(validator.iter_errors(resolved)), name
+
+
+def test_cli_schema_refuses_what_load_scenario_refuses(capsys):
+    # An independent validator (jsonschema) agrees with pydantic on bad files.
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(_cli_schema(capsys))
+    bad = [
+        with_("colour", "red"),
+        with_("controller.gama", 1.0),
+        with_("controller.gamma", -1),
+        with_("simulation.substeps", 2.5),
+        with_("simulation.integrator", "rk45"),
+        with_("reference.kind", "spline"),
+        with_("plant.disturbance", [{"type": "viscous"}]),
+        with_("robot.fix_base", "yes"),
+    ]
+    for data in bad:
+        assert list(validator.iter_errors(data)), data
+        with pytest.raises(ScenarioError):
+            load_scenario(data)
+    assert not list(validator.iter_errors(BASE))
+
+
+def test_schema_documents_units():
+    from rasmc.scenario import json_schema
+
+    text = json.dumps(json_schema(), ensure_ascii=False)
+    for phrase in ("[rad/s]", "[N·m·s/rad]", "eq. 21", "[kg]"):
+        assert phrase in text, phrase

@@ -7,6 +7,7 @@
     rasmc inspect ROBOT [--locked-joints J1,J2] [--fix-base] [--json]
     rasmc robots [--json]
     rasmc presets
+    rasmc schema [--out FILE]
     rasmc viz RESULT_DIR [--html FILE] [--speed S] [--open]
 
 ``SCENARIO`` is a TOML file or a preset name (``rasmc presets`` lists them); ``ROBOT`` is a
@@ -22,11 +23,11 @@ import json
 import os
 import shutil
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
+from rasmc._console import ProgressBar
 from rasmc.exceptions import (
     DivergenceError,
     RasmcError,
@@ -48,66 +49,21 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 
-# ------------------------------------------------------------------ progress bar
-class ProgressBar:
-    """A one-line text progress bar, redrawn in place on a terminal stream.
-
-    Call it with the fraction done (0..1), as :func:`rasmc.simulation.simulate`'s
-    ``progress`` callback does. It draws at most every ``min_interval`` seconds.
-
-    Args:
-        duration: Simulated length of the run [s] (shown as ``t = x / duration s``).
-        stream: Where to draw (default ``sys.stderr``).
-        width: Number of cells of the bar.
-        min_interval: Least time between two redraws [s].
-    """
-
-    def __init__(
-        self,
-        duration: float,
-        stream: TextIO | None = None,
-        width: int = 30,
-        min_interval: float = 0.1,
-    ) -> None:
-        self.duration = float(duration)
-        self.stream = stream if stream is not None else sys.stderr
-        self.width = int(width)
-        self.min_interval = float(min_interval)
-        self._start = time.perf_counter()
-        self._last_draw = -float("inf")
-        self._drawn = False
-
-    def __call__(self, fraction: float) -> None:
-        now = time.perf_counter()
-        if fraction < 1.0 and now - self._last_draw < self.min_interval:
-            return
-        self._last_draw = now
-        fraction = min(max(float(fraction), 0.0), 1.0)
-        filled = int(round(fraction * self.width))
-        elapsed = now - self._start
-        eta = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("nan")
-        line = (
-            f"\r[{'#' * filled}{'-' * (self.width - filled)}] {100 * fraction:5.1f}%  "
-            f"t = {fraction * self.duration:.2f}/{self.duration:.2f} s  "
-            f"elapsed {elapsed:.1f} s  ETA {eta:.1f} s "
-        )
-        self.stream.write(line)
-        self.stream.flush()
-        self._drawn = True
-
-    def close(self) -> None:
-        """End the bar's line (if anything was drawn)."""
-        if self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._drawn = False
-
-
-def _progress_for(args: argparse.Namespace, duration: float) -> ProgressBar | None:
-    wanted = args.progress
+def _progress_for(
+    args: argparse.Namespace, duration: float, description: str = "simulating"
+) -> ProgressBar | None:
+    wanted = getattr(args, "progress", None)
     if wanted is None:
-        wanted = sys.stderr.isatty() and not args.quiet
-    return ProgressBar(duration) if wanted else None
+        wanted = sys.stderr.isatty() and not getattr(args, "quiet", False)
+    return ProgressBar(duration, description=description) if wanted else None
+
+
+def _say_table(args: argparse.Namespace, run: Any) -> None:
+    """Print a run's summary table (rich: coloured on a terminal, plain when piped)."""
+    if not getattr(args, "quiet", False):
+        from rasmc._console import say_table
+
+        say_table(*run.table_rows())
 
 
 # ------------------------------------------------------------------------ helpers
@@ -200,7 +156,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides["simulation.duration"] = args.duration
     scenario = load_scenario(args.scenario, overrides=overrides or None)
     out = Path(args.out) if args.out else Path("out") / scenario.name
-    bar = _progress_for(args, scenario.duration)
+    bar = _progress_for(args, scenario.duration, scenario.name)
     figures = False if args.no_figures else None
     _say(args, f"Running {scenario.name!r} ({scenario.duration:g} s) -> {out}")
     try:
@@ -213,7 +169,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    _say(args, run.table())
+    _say_table(args, run)
     written = sorted(p.name for p in out.iterdir())
     _say(args, f"Wrote {out}: {', '.join(written)}")
     return EXIT_OK
@@ -223,7 +179,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     from rasmc.paper import run_example
 
     out = Path(args.out) if args.out else Path("out") / f"paper_example{args.example}"
-    bar = _progress_for(args, args.duration)
+    bar = _progress_for(args, args.duration, f"Example {args.example}")
     _say(args, f"Paper Example {args.example} ({args.duration:g} s) -> {out}")
     try:
         run = run_example(
@@ -241,7 +197,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    _say(args, run.table())
+    _say_table(args, run)
     _say(args, f"Wrote {out}: {', '.join(sorted(p.name for p in out.iterdir()))}")
     return EXIT_OK
 
@@ -401,6 +357,15 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _example_progress(bar: ProgressBar, name: str):
+    order = {"rasmc": 0, "computed_torque": 1}  # the two runs of an example, one by one
+
+    def progress(key: str, fraction: float) -> None:
+        bar((order.get(key, 0) + fraction) / 2, f"{name}: {key}")
+
+    return progress
+
+
 def _cmd_examples(args: argparse.Namespace) -> int:
     from rasmc.examples import EXAMPLES
 
@@ -409,9 +374,26 @@ def _cmd_examples(args: argparse.Namespace) -> int:
         raise ScenarioError("", f"unknown example(s) {unknown}; the examples are {list(EXAMPLES)}")
     for name in args.names or list(EXAMPLES):
         out = Path(args.out) / name
-        result = EXAMPLES[name](duration=args.duration, out=out)
+        bar = _progress_for(args, 2 * args.duration, name)  # both controllers, one by one
+        progress = None if bar is None else _example_progress(bar, name)
+        try:
+            result = EXAMPLES[name](duration=args.duration, out=out, progress=progress)
+        finally:
+            if bar is not None:
+                bar.close()
         print(result.summary())
         print(f"Wrote {out}\n")
+    return EXIT_OK
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from rasmc.scenario import json_schema
+
+    text = json.dumps(json_schema(), indent=2, ensure_ascii=False) + "\n"
+    if args.out:
+        Path(args.out).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
     return EXIT_OK
 
 
@@ -575,6 +557,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_presets)
 
     p = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of scenario files",
+        description="Print the JSON Schema of scenario files (TOML), for editors that "
+        "validate and complete them (e.g. Taplo / Even Better TOML) and for validators.",
+    )
+    p.add_argument("-o", "--out", metavar="FILE", help="write it to FILE instead")
+    p.set_defaults(func=_cmd_schema)
+
+    p = sub.add_parser(
         "examples",
         help="run the worked any-URDF examples (UR5, Panda, Kinova)",
         description="Run the worked examples of rasmc.examples: the paper's controller "
@@ -584,6 +575,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("names", nargs="*", metavar="NAME", help="examples to run (default: all)")
     p.add_argument("-o", "--out", default="out/examples", help="output folder (out/examples)")
     p.add_argument("--duration", type=_positive_float, default=6.0, metavar="S", help="seconds (6)")
+    _add_progress(p)
     p.set_defaults(func=_cmd_examples)
 
     p = sub.add_parser(

@@ -125,22 +125,29 @@ class PaperRun:
     metrics: dict
     wall_time_s: float
 
-    def table(self) -> str:
-        """Plain-text table: this project's precision next to the paper's."""
-        ours = self.metrics["precision"]
-        paper = PAPER_PRECISION[self.example]
-        lines = [
-            f"Example {self.example}: tracking precision, max |e_i| for 5 s <= t <= 6 s [rad]",
-            f"{'joint':<8}{'paper':>10}{'rasmc':>10}",
+    def table_rows(self) -> tuple[str, list[str], list[list], list[str]]:
+        """Title, header, rows (one per joint) and notes of the table."""
+        ours, paper = self.metrics["precision"], PAPER_PRECISION[self.example]
+        a, b = self.metrics["precision_window_s"]
+        title = f"Example {self.example}: tracking precision, max |e_i| for {a:g} s <= t <= {b:g} s"
+        title += " [rad]"
+        rows = [
+            [f"q{i + 1}", f"{p:.3f}", f"{o:.3f}"]
+            for i, (p, o) in enumerate(zip(paper, ours, strict=True))
         ]
-        for i, (p, o) in enumerate(zip(paper, ours, strict=True)):
-            lines.append(f"{'q' + str(i + 1):<8}{p:>10.3f}{o:>10.3f}")
         m = self.metrics
-        lines.append(
+        note = (
             f"reaching time (all |s_i| <= phi_i from then on): {m['reaching_time_s']:.3f} s; "
             f"true friction [v1 v2 xi1 xi2] = {m['true_friction']}"
         )
-        return "\n".join(lines)
+        return title, ["joint", "paper", "rasmc"], rows, [note]
+
+    def table(self) -> str:
+        """Plain-text table: this project's precision next to the paper's."""
+        from rasmc._console import render_table
+
+        title, header, rows, notes = self.table_rows()
+        return "\n".join([title, render_table(None, header, rows), *notes])
 
 
 def run_example(
@@ -178,9 +185,9 @@ def run_example(
         save_to=out,
     )
     wall = time.perf_counter() - t0
-    metrics = result.metrics()
     tail = (min(PRECISION_WINDOW[0], duration * 5 / 6), duration)
-    metrics["precision"] = result.metrics(*tail)["max_abs_error"]
+    metrics = {"whole_run": result.metrics(), "precision_window": result.metrics(*tail)}
+    metrics["precision"] = metrics["precision_window"]["max_abs_error"]
     metrics["precision_window_s"] = list(tail)
     metrics["paper_precision"] = list(PAPER_PRECISION[example])
     metrics["reaching_time_s"] = result.reaching_time(controller.phi if phi is not None else 0.0)

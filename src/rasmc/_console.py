@@ -1,0 +1,129 @@
+"""Terminal output with rich: progress with ETA and tables; plain text when piped.
+
+Colour and live redraws only happen on a terminal (rich detects it; ``NO_COLOR`` is
+honoured). :func:`render_table` always returns plain text, which is what files
+(``table.txt``) and tests read.
+"""
+
+from __future__ import annotations
+
+import io
+import sys
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, TextIO
+
+if TYPE_CHECKING:  # rich is imported on first use: `import rasmc.cli` stays light
+    from rich.console import Console
+    from rich.table import Table
+
+__all__ = ["ProgressBar", "console", "make_table", "print_table", "render_table", "say_table"]
+
+
+def console(stream: TextIO | None = None) -> Console:
+    """A console on ``stream`` (default ``sys.stdout``): colour only if it is a terminal."""
+    from rich.console import Console
+
+    out = Console(
+        file=stream if stream is not None else sys.stdout,
+        highlight=False,
+        markup=False,
+        soft_wrap=True,
+    )
+    if not out.is_terminal:
+        out.width = 200  # a pipe or a file: do not wrap at 80 columns
+    return out
+
+
+def make_table(
+    title: str | None, header: Sequence[str], rows: Sequence[Sequence[Any]], fmt: str = ".4g"
+) -> Table:
+    """A rich table; floats are formatted with ``fmt``; columns after the first align right."""
+    from rich import box
+    from rich.table import Table
+
+    table = Table(
+        title=title, box=box.SIMPLE_HEAD, show_edge=False, title_justify="left", pad_edge=False
+    )
+    for i, name in enumerate(header):
+        table.add_column(name, justify="right" if i else "left", no_wrap=True)
+    for row in rows:
+        table.add_row(*(format(x, fmt) if isinstance(x, float) else str(x) for x in row))
+    return table
+
+
+def render_table(
+    title: str | None, header: Sequence[str], rows: Sequence[Sequence[Any]], fmt: str = ".4g"
+) -> str:
+    """The table as plain text (no colour, no terminal codes)."""
+    from rich.console import Console
+
+    buffer = io.StringIO()
+    Console(file=buffer, width=200, color_system=None, force_terminal=False, markup=False).print(
+        make_table(title, header, rows, fmt)
+    )
+    return "\n".join(line.rstrip() for line in buffer.getvalue().splitlines()).strip("\n")
+
+
+def print_table(
+    title: str | None, header: Sequence[str], rows: Sequence[Sequence[Any]], fmt: str = ".4g"
+) -> None:
+    """Print the table on stdout (coloured on a terminal)."""
+    console().print(make_table(title, header, rows, fmt))
+
+
+def say_table(
+    title: str, header: Sequence[str], rows: Sequence[Sequence[Any]], notes: Sequence[str] = ()
+) -> None:
+    """Print a title, a table (if it has columns) and notes on stdout."""
+    out = console()
+    out.print(title, style="bold")
+    if header:
+        out.print(make_table(None, header, rows))
+    for note in notes:
+        out.print(note)
+
+
+class ProgressBar:
+    """Progress of a run with elapsed time and ETA, drawn by rich on ``stream``.
+
+    Call it with the fraction done (0..1), as :func:`rasmc.simulation.simulate`'s
+    ``progress`` callback does; :meth:`close` ends it. On a terminal it redraws in place;
+    when piped it prints one line at the end.
+
+    Args:
+        duration: Simulated length of the run [s] (shown as ``t = x/duration s``).
+        stream: Where to draw (default ``sys.stderr``).
+        description: Text before the bar.
+    """
+
+    def __init__(
+        self, duration: float, stream: TextIO | None = None, description: str = "simulating"
+    ) -> None:
+        from rich import progress as rp
+
+        self.duration = float(duration)
+        self._progress = rp.Progress(
+            rp.TextColumn("{task.description}"),
+            rp.BarColumn(),
+            rp.TextColumn("{task.percentage:5.1f}%  t = {task.fields[t]:.2f}/{task.total:.2f} s"),
+            rp.TextColumn("elapsed"),
+            rp.TimeElapsedColumn(),
+            rp.TextColumn("ETA"),
+            rp.TimeRemainingColumn(),
+            console=console(stream if stream is not None else sys.stderr),
+            transient=False,
+        )
+        self._task = self._progress.add_task(description, total=self.duration, t=0.0)
+        self._progress.start()
+        self._open = True
+
+    def __call__(self, fraction: float, description: str | None = None) -> None:
+        t = min(max(float(fraction), 0.0), 1.0) * self.duration
+        extra = {} if description is None else {"description": description}
+        self._progress.update(self._task, completed=t, t=t, **extra)
+
+    def close(self) -> None:
+        """Stop drawing (the last state stays on screen)."""
+        if self._open:
+            self._progress.stop()
+            self._open = False

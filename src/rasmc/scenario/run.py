@@ -1,0 +1,198 @@
+"""Run a scenario: simulate, measure, and write the result folder.
+
+``metrics.json`` (all errors in rad or m, velocities in rad/s, torques in N·m):
+
+- ``whole_run``: :meth:`~rasmc.results.SimulationResult.metrics` over every sample,
+  ``t = 0..T`` (its ``window`` says which).
+- ``window``: the same over ``outputs.metrics_window`` (default: the last sixth of the
+  run), the steady state; ``window.max_abs_error`` is the tracking precision.
+  ``window_fallback`` is set when the asked window holds no sample (a shortened run).
+- ``reaching_time_s``: first time after which every ``|s_i| <= φ_i`` (boundary layer).
+- ``theta_hat_final``, ``theta_true``, ``estimated``: θ̂_E at the end, the plant's θ_E.
+- ``completed``, ``steps``, ``wall_time_s``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rasmc.exceptions import SimulationError
+from rasmc.scenario.load import Scenario, load_scenario
+
+__all__ = ["ScenarioRun", "run_scenario"]
+
+
+@dataclass
+class ScenarioRun:
+    """A finished (or partial) run of a scenario, with its metrics.
+
+    Attributes:
+        scenario: The scenario that was run.
+        result: The :class:`~rasmc.results.SimulationResult`.
+        metrics: What ``metrics.json`` holds (see :mod:`rasmc.scenario.run`).
+        out: The folder written, or ``None``.
+        wall_time_s: Wall-clock time of the simulation [s].
+    """
+
+    scenario: Scenario
+    result: Any
+    metrics: dict
+    out: Path | None
+    wall_time_s: float
+
+    def table_rows(self) -> tuple[str, list[str], list[list], list[str]]:
+        """Title, header, rows (one per joint) and notes of the summary table."""
+        sc, res, m = self.scenario, self.result, self.metrics
+        state = "complete" if res.completed else f"PARTIAL ({res.info.get('reason', '')})"
+        ctrl = sc.controller["type"]
+        if ctrl == "rasmc":
+            ctrl += f" ({sc.controller['form'].replace('_', ' ')})"
+        robot = sc.robot.get("name") or Path(sc.robot.get("path", "")).name
+        t_end = float(res.t[-1]) if res.n_steps else 0.0
+        title = (
+            f"Scenario {sc.name!r}: {robot}, {ctrl}, t = 0..{t_end:.3f} s, {res.n_steps} "
+            f"steps, {state}, {m.get('wall_time_s', 0.0):.2f} s wall"
+        )
+        w, whole, notes = m.get("window") or {}, m.get("whole_run") or {}, []
+        if not w:
+            return title, [], [], notes
+        compare = sc.outputs.get("compare_max_abs_error")
+        if "window_fallback" in m:
+            compare = None  # the numbers to compare with are for another window
+            a, b = m["window_fallback"]
+            notes.append(
+                f"(outputs.metrics_window [{a:g}, {b:g}] s holds no sample of this run: the "
+                "window is its last sixth)"
+            )
+        a, b = w["window"]
+        header = ["joint", f"max|e| [{a:.2f},{b:.2f}]s", "rms e", "final |e|", "max|tau|"]
+        header += ["TV(tau)"] + ([sc.outputs["compare_label"]] if compare else [])
+        rows = []
+        for i, name in enumerate(w["joints"]):
+            row = [name, w["max_abs_error"][i], w["rms_error"][i], whole["final_error"][i]]
+            row += [whole["max_abs_torque"][i], whole["chattering"][i]]
+            rows.append(row + ([compare[i] if i < len(compare) else ""] if compare else []))
+        extra = []
+        if "reaching_time_s" in m:
+            extra.append(f"reaching time {m['reaching_time_s']:.3f} s")
+        if whole.get("saturated_samples"):
+            extra.append(f"{whole['saturated_samples']} saturated samples")
+        if whole.get("limit_violation_samples"):
+            extra.append(f"{whole['limit_violation_samples']} samples outside joint limits")
+        if "theta_hat_final" in m:
+            err = np.abs(np.subtract(m["theta_hat_final"], m["theta_true"]))
+            extra.append(f"final |θ̂_E − θ_E|: max {err.max():.3g} over {err.size} parameter(s)")
+        return title, header, rows, notes + (["; ".join(extra)] if extra else [])
+
+    def table(self) -> str:
+        """Plain-text summary: per joint, errors and torques (and a comparison column)."""
+        from rasmc._console import render_table
+
+        title, header, rows, notes = self.table_rows()
+        body = [render_table(None, header, rows)] if header else []
+        return "\n".join([title, *body, *notes])
+
+
+def _metrics(scenario: Scenario, result, controller, wall: float) -> dict:
+    m: dict[str, Any] = {}
+    if result.n_steps:
+        t0, t1 = scenario.metrics_window
+        if not np.any(result.window(t0, t1)):
+            t0, t1 = float(result.t[-1]) * 5.0 / 6.0, float(result.t[-1])  # a shortened run
+            m["window_fallback"] = list(scenario.metrics_window)
+        m["whole_run"], m["window"] = result.metrics(), result.metrics(t0, t1)
+        if getattr(controller, "phi", None) is not None:
+            m["reaching_time_s"] = result.reaching_time(controller.phi)
+        if result.theta_hat.shape[1]:
+            m["theta_hat_final"] = result.theta_hat[-1].tolist()
+            m["theta_true"] = result.theta_true[-1].tolist()
+            m["estimated"] = result.estimated_names
+    return m | {"completed": result.completed, "steps": result.n_steps, "wall_time_s": wall}
+
+
+def _write_outputs(run: ScenarioRun, figures: bool) -> None:
+    d = run.out
+    if d is None:
+        return
+    from rasmc.results import to_jsonable
+
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "metrics.json").write_text(json.dumps(to_jsonable(run.metrics), indent=2) + "\n")
+    (d / "table.txt").write_text(run.table() + "\n")
+    (d / "scenario.toml").write_text(run.scenario.to_toml(relative_to=d))
+    if figures and run.result.n_steps > 1:
+        import matplotlib
+
+        if "matplotlib.pyplot" not in sys.modules:
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from rasmc import plots
+
+        plt.close(plots.plot_result(run.result, d / "figure.png", title=run.scenario.name))
+        for panel in plots.PANELS:
+            ax = plots.plot_panel(run.result, panel)
+            ax.figure.tight_layout()
+            ax.figure.savefig(d / f"{panel}.png", dpi=110)
+            plt.close(ax.figure)
+
+
+def run_scenario(
+    scenario: Scenario | str | os.PathLike | Mapping[str, Any],
+    out: str | os.PathLike | None = None,
+    *,
+    progress: Callable[[float], None] | None = None,
+    figures: bool | None = None,
+    duration: float | None = None,
+) -> ScenarioRun:
+    """Build and run a scenario; with ``out``, write its result folder.
+
+    The folder gets ``result.npz`` and ``scenario.json`` (from
+    :meth:`~rasmc.results.SimulationResult.save`), ``metrics.json``, ``table.txt``,
+    ``scenario.toml`` (the resolved scenario, runnable again) and, if figures are on,
+    ``figure.png`` plus one PNG per panel of the paper's Figs. 2/3.
+
+    Args:
+        scenario: A :class:`Scenario`, or anything :func:`load_scenario` accepts.
+        out: Output folder (created). ``None``: nothing is written.
+        progress: Called with the fraction done (0..1), about every 1 % of the run.
+        figures: Override ``outputs.figures``.
+        duration: Override ``simulation.duration`` [s].
+
+    Returns:
+        The :class:`ScenarioRun`.
+
+    Raises:
+        ScenarioError: the scenario is invalid.
+        DivergenceError, SimulationInterrupted: the run stopped; ``.partial`` holds the
+            result so far, already saved in ``out`` (with its metrics) when given.
+    """
+    scenario = load_scenario(scenario)
+    if duration is not None:
+        scenario = scenario.with_overrides({"simulation.duration": duration})
+    objects = scenario.build()
+    d = None if out is None else Path(out)
+    t0 = time.perf_counter()
+    try:
+        result = objects.simulate(progress=progress, save_to=d)
+    except SimulationError as exc:
+        if exc.partial is not None and d is not None:
+            wall = time.perf_counter() - t0
+            metrics = _metrics(scenario, exc.partial, objects.controller, wall)
+            _write_outputs(ScenarioRun(scenario, exc.partial, metrics, d, wall), figures=False)
+        raise
+    wall = time.perf_counter() - t0
+    run = ScenarioRun(
+        scenario, result, _metrics(scenario, result, objects.controller, wall), d, wall
+    )
+    _write_outputs(run, scenario.outputs["figures"] if figures is None else figures)
+    return run
