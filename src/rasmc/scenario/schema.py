@@ -26,6 +26,7 @@ from pydantic import (
     Tag,
     ValidationError,
     WrapValidator,
+    create_model,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -213,43 +214,41 @@ class Payload(Table):
         return self
 
 
-class _Dist(Table):
-    where: ClassVar[str] = "a disturbance of type \1"
+def _kinds(key: str, what: str, **kinds: dict[str, Any]) -> Any:
+    """One closed table per kind, chosen by ``key``; a field is ``T`` (required) or ``(T, d)``."""
+    models = []
+    for kind, fields in kinds.items():
+        spec = {
+            k: (v[0] if v[1] is not None else v[0] | None, v[1])
+            if isinstance(v, tuple)
+            else (v, ...)
+            for k, v in fields.items()
+        }
+        name = f"{what.split()[1]}_{kind}"
+        model = create_model(name, __base__=Table, **{key: (Literal[kind], kind)}, **spec)
+        model.where = f"{what} \1"
+        models.append(model)
+    return _union(key, None, *models)
 
 
-class Zero(_Dist):
-    type: Literal["zero"] = "zero"
-
-
-class Constant(_Dist):
-    type: Literal["constant"] = "constant"
-    value: Vec
-    t_start: NonNeg | None = None
-
-
-class Sinusoidal(_Dist):
-    type: Literal["sinusoidal"] = "sinusoidal"
-    amplitude: Vec
-    omega: PosVec = Field(description="[rad/s]")
-    phase: Vec | None = None
-
-
-class Viscous(_Dist):
-    type: Literal["viscous"] = "viscous"
-    zeta: Vec = Field(description="[N·m·s/rad]")
-    t_start: NonNeg | None = None
-
-
-class Multisine(_Dist):
-    type: Literal["multisine"] = "multisine"
-    amplitude: NonNegVec
-    f_min: Pos | None = None
-    f_max: Pos | None = None
-    n_tones: Int1 | None = None
-    seed: Int0 | None = None
-
-
-Disturbance = _union("type", None, Zero, Constant, Sinusoidal, Viscous, Multisine)
+Disturbance = _kinds(
+    "type",
+    "a disturbance of type",
+    zero={},
+    constant={"value": Vec, "t_start": (NonNeg, None)},
+    sinusoidal={
+        "amplitude": Vec,
+        "omega": (PosVec, Field(description="[rad/s]")),
+        "phase": (Vec, None),
+    },
+    viscous={"zeta": (Vec, Field(description="[N·m·s/rad]")), "t_start": (NonNeg, None)},
+    multisine={
+        "amplitude": NonNegVec,
+        **dict.fromkeys(("f_min", "f_max"), (Pos, None)),
+        "n_tones": (Int1, None),
+        "seed": (Int0, None),
+    },
+)
 
 
 class Plant(Table):
@@ -267,82 +266,36 @@ class Plant(Table):
 
 
 # -------------------------------------------------------------------- [reference]
-class _Ref(Table):
-    where: ClassVar[str] = "a reference of kind \1"
-
-
-class ConstantRef(_Ref):
-    kind: Literal["constant"] = "constant"
-    q: Tree | None = Field(None, description="default: the robot's reference posture")
-
-
-class Quintic(_Ref):
-    kind: Literal["quintic"] = "quintic"
-    q0: Tree
-    q1: Tree
-    t0: Tree
-    t1: Tree
-
-
-class MinimumJerk(_Ref):
-    kind: Literal["minimum_jerk"] = "minimum_jerk"
-    waypoints: Tree
-    times: Tree
-
-
-class Sinusoid(_Ref):
-    kind: Literal["sinusoid"] = "sinusoid"
-    offset: Tree
-    amplitude: Tree
-    frequency_hz: Tree
-    phase: Tree | None = None
-
-
-class Fourier(_Ref):
-    kind: Literal["fourier_series"] = "fourier_series"
-    offset: Tree
-    a: Tree
-    b: Tree
-    base_frequency_hz: Tree
-
-
-class Exciting(_Ref):
-    """``FourierSeries.exciting``: a random exciting motion inside the limits."""
-
-    kind: Literal["exciting"] = "exciting"
-    lower: Tree | None = None
-    upper: Tree | None = None
-    velocity: Tree | None = None
-    acceleration: Tree | None = None
-    harmonics: Int1 | None = None
-    base_frequency_hz: Tree | None = None
-    seed: Int0 | None = None
-    margin: Tree | None = None
-    center: Tree | None = None
-    samples: Int1 | None = None
-
-
-Reference = _union("kind", None, ConstantRef, Quintic, MinimumJerk, Sinusoid, Fourier, Exciting)
+Reference = _kinds(
+    "kind",
+    "a reference of kind",
+    constant={"q": (Tree, Field(None, description="default: the robot's reference posture"))},
+    quintic=dict.fromkeys(("q0", "q1", "t0", "t1"), Tree),
+    minimum_jerk=dict.fromkeys(("waypoints", "times"), Tree),
+    sinusoid={
+        **dict.fromkeys(("offset", "amplitude", "frequency_hz"), Tree),
+        "phase": (Tree, None),
+    },
+    fourier_series=dict.fromkeys(("offset", "a", "b", "base_frequency_hz"), Tree),
+    exciting={  # FourierSeries.exciting: a random exciting motion inside the limits
+        **dict.fromkeys(
+            ("lower", "upper", "velocity", "acceleration", "base_frequency_hz", "margin", "center"),
+            (Tree, None),
+        ),
+        **dict.fromkeys(("harmonics", "samples"), (Int1, None)),
+        "seed": (Int0, None),
+    },
+)
 
 
 # ------------------------------------------------------------------- [controller]
-class _Bound(Table):
-    where: ClassVar[str] = "a Coriolis bound of type \1"
-
-
-class NominalBound(_Bound):
-    type: Literal["nominal"] = "nominal"
-    margin: NonNeg | None = None
-    floor: NonNeg | None = None
-
-
-class PaperBound(_Bound):
-    type: Literal["paper_two_link"] = "paper_two_link"
-    eta_bar: NonNeg | None = None
-
-
-class ZeroBound(_Bound):
-    type: Literal["zero"] = "zero"
+CoriolisBound = _kinds(  # f_ij of eq. (21)
+    "type",
+    "a Coriolis bound of type",
+    nominal=dict.fromkeys(("margin", "floor"), (NonNeg, None)),
+    paper_two_link={"eta_bar": (NonNeg, None)},
+    zero={},
+)
 
 
 class Segment(Table):
@@ -373,7 +326,7 @@ class Rasmc(Table):
     phi: PosVec | None = Field(None, description="boundary layer φ > 0 [rad/s] (eq. 23)")
     theta_hat_E0: Values = "nominal"
     adapt: Bool = Field(True, description="false freezes θ̂_E")
-    coriolis_bound: _union("type", None, NominalBound, PaperBound, ZeroBound) | None = None
+    coriolis_bound: CoriolisBound | None = None
     disturbance_bound: Annotated[list[Segment], BeforeValidator(_one_list)] = []
 
     @model_validator(mode="after")

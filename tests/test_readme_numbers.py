@@ -1,0 +1,62 @@
+"""README's measured numbers come from code: scripts/readme_numbers.py checks them.
+
+The cheap claims (the ten-lines figure, Example 1's row) run here; the slow ones (Example 2,
+the friction table, the worked examples) are checked by ``python scripts/readme_numbers.py
+--check`` in CI.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def numbers():
+    spec = importlib.util.spec_from_file_location(
+        "readme_numbers", ROOT / "scripts" / "readme_numbers.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["readme_numbers"] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_claim_is_found_in_the_readme(numbers):
+    import re
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    names = [c.name for c in numbers.CLAIMS]
+    assert len(names) == len(set(names))
+    for claim in numbers.CLAIMS:
+        assert re.search(claim.pattern, text), claim.name
+
+
+@pytest.mark.slow
+def test_cheap_claims_match_a_fresh_run(numbers, capsys):
+    cheap = [c for c in numbers.CLAIMS if c.cheap]
+    assert {c.name for c in cheap} >= {"ten lines: largest error", "Example 1 row"}
+    code = numbers.run(cheap, write=False)
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert out.count("ok ") == 5, out  # 1 + 4 numbers, each within one unit of its last digit
+
+
+def test_check_flags_a_stale_number_and_write_fixes_it(numbers, tmp_path, capsys):
+    readme = tmp_path / "README.md"
+    readme.write_text("| UR5 row | 0.031 | 4.1 |\n", encoding="utf-8")
+    claim = numbers.Claim(
+        "row",
+        r"\| UR5[^|]*\|\s*" + numbers.NUM + r"\s*\|\s*" + numbers.NUM + r"\s*\|",
+        lambda: [0.0716, 4.15],
+    )
+    assert numbers.run([claim], write=False, readme=readme) == 1
+    assert "OFF" in capsys.readouterr().out  # 0.031 vs 0.0716; 4.1 vs 4.15 is within 0.1
+    assert numbers.run([claim], write=True, readme=readme) == 0
+    assert readme.read_text(encoding="utf-8") == "| UR5 row | 0.072 | 4.2 |\n"
+    assert numbers.run([claim], write=False, readme=readme) == 0
