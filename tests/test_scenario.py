@@ -598,3 +598,18 @@ def test_schema_documents_units():
     text = json.dumps(json_schema(), ensure_ascii=False)
     for phrase in ("[rad/s]", "[N·m·s/rad]", "eq. 21", "[kg]"):
         assert phrase in text, phrase
+
+
+def test_toml_writer_joins_short_arrays_and_keeps_the_values():
+    from rasmc.scenario.load import _compact, tomli_w
+
+    data = {
+        "a": [1.0, 2.0],
+        "s": ["x, y", "z]", "w"],  # a comma, and a bracket, inside strings
+        "m": [[1.0, 0.0], [0.0, 1.0]],
+        "long": [0.123456789] * 12,
+    }
+    text = _compact(tomli_w.dumps(data))
+    assert tomllib.loads(text) == data
+    assert "a = [1.0, 2.0]\n" in text and "    [1.0, 0.0],\n" in text
+    assert "long = [\n" in text  # longer than 80 characters: one item per line

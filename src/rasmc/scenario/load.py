@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import os
+import re
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -148,6 +149,16 @@ def _thaw(obj: Any) -> Any:
     return [_thaw(v) for v in obj] if isinstance(obj, (list, tuple)) else obj
 
 
+def _compact(text: str) -> str:
+    """Join arrays of short scalars, which tomli-w writes one item per line, onto one line."""
+
+    def join(m: re.Match) -> str:
+        line = "[" + ", ".join(x.strip().rstrip(",") for x in m.group(1).splitlines()) + "]"
+        return line if len(line) <= 80 else m.group(0)
+
+    return re.sub(r"\[\n((?:[ ]+[^\[\]{}\n]+,\n)+)[ ]*\]", join, text)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A checked scenario: every section with its defaults filled in (read-only).
@@ -205,7 +216,7 @@ class Scenario:
             p = p if p.is_absolute() else Path(self.base_dir) / p
             data["robot"]["path"] = os.path.relpath(p, relative_to)
         header = f"# rasmc scenario {self.name!r} (resolved: every default written out)\n"
-        return header + tomli_w.dumps(data)
+        return header + _compact(tomli_w.dumps(data))
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
         """A new scenario with some keys replaced (checked again).
