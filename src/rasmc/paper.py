@@ -166,6 +166,13 @@ def run_example(
 
     Files: ``result.npz``, ``scenario.json``, ``metrics.json``, ``figure.png`` (panels
     (a)–(e) of Fig. 2/3 and V(t)), one PNG per panel, ``table.txt``.
+
+    ``metrics`` (and ``metrics.json``; errors [rad], torques [N·m], times [s]):
+    ``whole_run`` (:meth:`SimulationResult.metrics` over ``t = 0..duration``),
+    ``precision_window`` (the same over ``precision_window_s``, 5 s ≤ t ≤ 6 s, or the last
+    sixth of a shorter run), ``precision`` (its ``max_abs_error``, the paper's "tracking
+    precision") next to ``paper_precision``, ``reaching_time_s``, ``true_friction``
+    ``[v1 v2 ξ1 ξ2]``, ``theta_hat_final``, ``theta_true`` and ``wall_time_s``.
     """
     _check_example(example)
     controller = paper_controller(example, phi=phi)
