@@ -186,7 +186,7 @@ def check_replay(browser, robot, path, t_end, shots, stem, min_pixels):
     browser.next_frames()
     end = browser.screenshot(shots / f"{stem}_t{t_end:g}.png")
     assert browser.evaluate("window.viewer.animator.playing") is False
-    browser.evaluate(hide_robot_js(viz._node_name(robot.name)))
+    browser.evaluate(hide_robot_js(viz.scene._node_name(robot.name)))
     browser.next_frames()
     empty = browser.screenshot(shots / f"{stem}_empty.png")
 

@@ -1,0 +1,152 @@
+"""Offline replays: :func:`export_html` writes one self-contained HTML file of a motion.
+
+The file holds meshcat's JavaScript, the meshes and the animation (nothing is fetched from
+the network) and replays the motion in any browser. Its URL can carry a time:
+``file.html#t=1.5`` opens the replay paused at 1.5 s after the start of the motion.
+"""
+
+from __future__ import annotations
+
+import html as _html
+import os
+import re
+import warnings
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rasmc.viz.motion import DEFAULT_FPS, _check_trajectory, _positive
+from rasmc.viz.viewer import Viewer
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rasmc.robot import Robot
+
+__all__ = ["export_html"]
+
+# Inserted into meshcat's static HTML between its library and its scene commands. It counts
+# the scene commands as the viewer handles them; once all are in, it (re)starts the
+# animation from t = 0, or, if the URL ends with ``#t=SECONDS``, pauses it at that time.
+# ``window.rasmc`` then offers seek(t) / play() / pause() and the animation's duration.
+_HOOK_JS = """<script>
+(function () {
+  "use strict";
+  var expected = %(expected)d;
+  var handled = 0;
+  var proto = MeshCat.Viewer.prototype;
+  var handle = proto.handle_command_bytearray;
+  proto.handle_command_bytearray = function (bytes) {
+    handle.call(this, bytes);
+    handled += 1;
+    if (handled === expected) { ready(this); }
+  };
+  function hashTime() {
+    var m = /(?:^#|&)t=([-+0-9.eE]+)/.exec(window.location.hash);
+    var t = m ? parseFloat(m[1]) : NaN;
+    return isFinite(t) ? t : null;
+  }
+  function seek(viewer, t) {
+    var animator = viewer.animator;
+    var time = Math.max(0, Math.min(animator.duration, t));
+    animator.play();
+    animator.pause();
+    animator.seek(time);
+    animator.display_progress(time);
+  }
+  function start(viewer) {
+    var t = hashTime();
+    if (t === null) {
+      viewer.animator.reset();
+      viewer.animator.play();
+    } else {
+      seek(viewer, t);
+    }
+  }
+  function ready(viewer) {
+    start(viewer);
+    window.addEventListener("hashchange", function () { start(viewer); });
+    window.rasmc = {
+      viewer: viewer,
+      duration: viewer.animator.duration,
+      seek: function (t) { seek(viewer, t); },
+      play: function () { viewer.animator.play(); },
+      pause: function () { viewer.animator.pause(); }
+    };
+    document.documentElement.setAttribute("data-rasmc-ready", "1");
+  }
+})();
+</script>
+"""
+
+
+def _add_replay_hook(page: str, title: str) -> str:
+    """Insert :data:`_HOOK_JS` (seek by ``#t=``) before meshcat's scene commands."""
+    match = re.search(r"<script>\s*var viewer = new MeshCat\.Viewer", page)
+    if match is None:
+        warnings.warn(
+            "meshcat's static HTML has an unexpected layout: the replay plays, but '#t=' "
+            "seeking is not available.",
+            UserWarning,
+            stacklevel=3,
+        )
+        return page
+    expected = page.count('fetch("data:', match.start())
+    hook = _HOOK_JS % {"expected": expected}
+    page = page[: match.start()] + hook + page[match.start() :]
+    return page.replace("<title>MeshCat</title>", f"<title>{_html.escape(title)}</title>", 1)
+
+
+def export_html(
+    robot: Robot,
+    t: Any,
+    q: Any,
+    path: str | os.PathLike,
+    q_desired: Any = None,
+    fps: float = DEFAULT_FPS,
+    frame: str | None = None,
+    *,
+    compact_meshes: bool = False,
+    repetitions: int = 1,
+) -> Path:
+    """Write a self-contained HTML file that replays the motion offline.
+
+    The file holds meshcat's viewer, the robot's meshes, the end-effector paths and a
+    meshcat animation resampled at ``fps`` (one clip, with a position and a quaternion
+    track, per moving geometry of the actual robot and of the ghost). It plays when
+    opened, from a local file, without any server or network access; the viewer's
+    "Animations" controls pause and scrub it; ``file.html#t=1.5`` opens it paused at 1.5 s
+    after ``t[0]``.
+
+    The size grows with ``duration × fps × moving parts`` (about 100 bytes per part and
+    keyframe) on top of the meshes and meshcat's script (~0.9 MB).
+
+    Args:
+        robot: The robot.
+        t: Sample times, shape ``(N,)`` [s], non-decreasing.
+        q: Actual configurations, shape ``(N, nq)``.
+        path: The HTML file to write (parent folders are created).
+        q_desired: Desired configurations, shape ``(N, nq)``, shown as a translucent ghost.
+        fps: Keyframes per second [1/s] of the replay; the motion is interpolated at
+            ``k / fps``.
+        frame: Frame whose path is drawn. Default: ``robot.end_effector_frame()``.
+        compact_meshes: Embed meshes as binary triangle arrays with one colour per part
+            instead of the mesh files with their own materials (smaller file).
+        repetitions: How many times the replay plays after loading.
+
+    Returns:
+        The path of the written file.
+
+    Raises:
+        ShapeError: an array has the wrong shape.
+        ConfigurationError: ``t`` decreases, values are not finite, ``fps`` is not positive.
+        UnknownJointError: ``frame`` is not a frame of the robot.
+        VisualizationError: the meshcat server (used to assemble the page) failed.
+    """
+    t, q, qd = _check_trajectory(robot, t, q, q_desired)
+    fps = _positive(fps, "fps")
+    out = Path(path)
+    with Viewer(robot, frame=frame, compact_meshes=compact_meshes) as viewer:
+        viewer.animate(t, q, qd, fps=fps, play=True, repetitions=repetitions)
+        page = viewer.static_html()
+    page = _add_replay_hook(page, f"{robot.name} (rasmc)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(page, encoding="utf-8")
+    return out

@@ -1,0 +1,88 @@
+"""Showing a motion from the command line: :func:`replay` (``rasmc viz RESULT_DIR``)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rasmc.viz.export import export_html
+from rasmc.viz.motion import DEFAULT_FPS, _check_trajectory, _positive
+from rasmc.viz.viewer import Viewer
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rasmc.robot import Robot
+
+__all__ = ["replay"]
+
+
+def replay(
+    robot: Robot,
+    t: Any,
+    q: Any,
+    q_desired: Any = None,
+    html: str | os.PathLike | None = None,
+    speed: float = 1.0,
+    open_browser: bool = False,
+    *,
+    frame: str | None = None,
+    fps: float = DEFAULT_FPS,
+    wait: float | None = 120.0,
+    hold: bool = True,
+) -> Path | None:
+    """Show a motion: write it as an HTML file, or play it live in a browser.
+
+    This is what ``rasmc viz RESULT_DIR [--html FILE]`` runs.
+
+    With ``html``, writes the file with :func:`export_html` (no server left running) and
+    opens it in the browser if ``open_browser``. Without it, starts a :class:`Viewer`,
+    prints its URL, opens it if ``open_browser``, waits up to ``wait`` seconds for a
+    browser, plays the motion at ``speed``, then (if ``hold``) keeps the scene served
+    until Ctrl-C. The server ends with the function.
+
+    Args:
+        robot: The robot.
+        t: Sample times, shape ``(N,)`` [s].
+        q: Actual configurations, shape ``(N, nq)``.
+        q_desired: Desired configurations, shape ``(N, nq)``, shown as a ghost.
+        html: If given, the HTML file to write instead of playing live.
+        speed: Live playback rate (1 = real time).
+        open_browser: Open the page in the default browser.
+        frame: Frame whose path is drawn. Default: ``robot.end_effector_frame()``.
+        fps: Keyframe rate of the HTML file / display rate of the live replay [1/s].
+        wait: Seconds to wait for a browser before playing live (None: for ever).
+        hold: After a live replay, keep serving the scene until KeyboardInterrupt.
+
+    Returns:
+        The HTML path if ``html`` was given, else None.
+
+    Raises:
+        VisualizationError: the server failed, or no browser connected within ``wait``.
+    """
+    t, q, qd = _check_trajectory(robot, t, q, q_desired)
+    speed = _positive(speed, "speed")
+    if html is not None:
+        out = export_html(robot, t, q, html, q_desired=qd, fps=fps, frame=frame)
+        print(f"Wrote {out} ({out.stat().st_size / 1e6:.1f} MB).")
+        if open_browser:
+            import webbrowser
+
+            webbrowser.open(out.resolve().as_uri(), new=2)
+        return out
+    with Viewer(robot, frame=frame) as viewer:
+        print(f"meshcat viewer: {viewer.url()}", flush=True)
+        if open_browser:
+            viewer.open()
+        viewer.show(q[0], None if qd is None else qd[0])
+        viewer.show_paths(q, qd)
+        print("Waiting for a browser to open that page...", flush=True)
+        viewer.wait_for_browser(wait)
+        viewer.play(t, q, qd, speed=speed, fps=fps, paths=False)
+        if hold:
+            print("Done. Press Ctrl-C to stop the viewer.", flush=True)
+            with contextlib.suppress(KeyboardInterrupt):
+                while True:
+                    time.sleep(0.5)
+    return None

@@ -1,0 +1,379 @@
+"""The scene: a robot's visual geometries as meshcat objects, placements, camera, paths."""
+
+from __future__ import annotations
+
+import base64
+import re
+import warnings
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from rasmc.viz._meshcat import import_meshcat
+from rasmc.viz.motion import MAX_PATH_POINTS
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rasmc.robot import Robot
+
+#: RGBA colour of the desired-motion ghost robot (components in [0, 1]).
+GHOST_COLOR = (0.1, 0.85, 0.35, 0.35)
+#: RGB colour of the actual end-effector path.
+ACTUAL_PATH_COLOR = (0.95, 0.3, 0.05)
+#: RGB colour of the desired end-effector path.
+DESIRED_PATH_COLOR = (0.05, 0.65, 0.2)
+
+#: Names of the scene's groups under the robot's node.
+ACTUAL = "actual"
+DESIRED = "desired"
+PATHS = "paths"
+
+
+# ------------------------------------------------------------------- scene objects
+def _rgb_int(rgb: Any) -> int:
+    r, g, b = (int(round(255 * float(np.clip(c, 0.0, 1.0)))) for c in list(rgb)[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def _node_name(name: str) -> str:
+    """A meshcat path component: no ``/`` (the path separator), never empty."""
+    cleaned = re.sub(r"[/\s]+", "_", str(name)).strip("_")
+    return cleaned or "robot"
+
+
+def _column_major(matrix: np.ndarray) -> list[float]:
+    return [float(x) for x in np.asarray(matrix, float).T.flatten()]
+
+
+@dataclass
+class _Part:
+    """One visual geometry of the robot as placed in the scene."""
+
+    name: str  # node name under the robot's actual/desired groups
+    index: int  # index in robot.visual_model.geometryObjects
+    joint: int  # parent joint (0: fixed to the world)
+
+
+def _scene_element_types():
+    """The scene element classes, built on meshcat's."""
+    mg = import_meshcat().geometry
+
+    class Shape(mg.Mesh):
+        """A mesh whose object matrix (a fixed transform in the node frame) is explicit."""
+
+        def __init__(self, geometry, material, matrix: np.ndarray) -> None:
+            super().__init__(geometry, material)
+            self.intrinsic = np.asarray(matrix, float)
+
+        def lower(self) -> dict:
+            data = super().lower()
+            data["object"]["matrix"] = _column_major(self.intrinsic)
+            return data
+
+    class MeshFileGeometry(mg.Geometry):
+        """A mesh file (obj/dae/stl) merged into one geometry; the material is ours."""
+
+        def __init__(self, contents, mesh_format: str) -> None:
+            super().__init__()
+            self.contents = contents
+            self.mesh_format = mesh_format
+
+        def lower(self, object_data) -> dict:
+            return {
+                "type": "_meshfile_geometry",
+                "uuid": self.uuid,
+                "format": self.mesh_format,
+                "data": self.contents,
+            }
+
+    class ColladaObject(mg.Mesh):
+        """A Collada file shown with its own materials (and embedded textures)."""
+
+        def __init__(self, text: str, resources: dict[str, str], matrix: np.ndarray) -> None:
+            mg.SceneElement.__init__(self)
+            self.text = text
+            self.resources = resources
+            self.intrinsic = np.asarray(matrix, float)
+
+        def lower(self) -> dict:
+            return {
+                "metadata": {"version": 4.5, "type": "Object"},
+                "geometries": [],
+                "materials": [],
+                "object": {
+                    "uuid": self.uuid,
+                    "type": "_meshfile_object",
+                    "format": "dae",
+                    "data": self.text,
+                    "resources": self.resources,
+                    "matrix": _column_major(self.intrinsic),
+                },
+            }
+
+    return mg, Shape, MeshFileGeometry, ColladaObject
+
+
+_Y_TO_Z = np.array(  # three.js cylinders and cones run along y; coal's along z
+    [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
+_IMAGE_MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
+
+
+def _collada_resources(path: Path) -> dict[str, str]:
+    """Textures a Collada file names, as data URIs keyed by the name used in the file."""
+    out: dict[str, str] = {}
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return out
+    for element in root.iter():
+        if element.tag.endswith("library_images"):
+            for init in element.iter():
+                if init.tag.endswith("init_from") and init.text:
+                    name = init.text.strip()
+                    image = Path(name) if Path(name).is_absolute() else path.parent / name
+                    mime = _IMAGE_MIME.get(image.suffix.lower())
+                    if mime and image.is_file():
+                        data = base64.b64encode(image.read_bytes()).decode("ascii")
+                        out[name] = f"data:{mime};base64,{data}"
+    return out
+
+
+def _triangles(geometry) -> tuple[np.ndarray, np.ndarray] | None:
+    """Vertices ``(V, 3)`` and triangles ``(T, 3)`` of a coal BVH or convex mesh."""
+    import coal
+
+    if isinstance(geometry, coal.BVHModelBase):
+        vertices = np.asarray(geometry.vertices(), dtype=np.float32)
+        tri = geometry.tri_indices
+        faces = [tri(k) for k in range(geometry.num_tris)]
+    elif isinstance(geometry, coal.ConvexBase):
+        vertices = np.asarray(geometry.points(), dtype=np.float32)
+        poly = geometry.polygons
+        faces = [poly(k) for k in range(geometry.num_polygons)]
+    else:
+        return None
+    if vertices.size == 0 or not faces:
+        return None
+    triangles = np.array([[f[0], f[1], f[2]] for f in faces], dtype=np.uint32)
+    return vertices, triangles
+
+
+class _SceneBuilder:
+    """Turns a robot's visual GeometryObjects into meshcat objects (cached per part)."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.mg, self.Shape, self.MeshFileGeometry, self.ColladaObject = _scene_element_types()
+        self._triangle_cache: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
+        self.parts: list[_Part] = []
+        model = robot.visual_model
+        used: set[str] = set()
+        if model is not None:
+            for i, obj in enumerate(model.geometryObjects):
+                name = _node_name(obj.name)
+                while name in used:
+                    name += "_"
+                used.add(name)
+                self.parts.append(_Part(name=name, index=i, joint=int(obj.parentJoint)))
+        if not self.parts:
+            warnings.warn(
+                f"Robot {robot.name!r} has no visual geometry (missing meshes?): the 3D view "
+                "shows only the end-effector paths.",
+                UserWarning,
+                stacklevel=3,
+            )
+
+    def material(self, rgba: Any):
+        rgba = np.asarray(rgba, float).ravel()
+        opacity = float(rgba[3]) if rgba.size > 3 else 1.0
+        extra = {} if opacity >= 1.0 else {"depthWrite": False}
+        return self.mg.MeshPhongMaterial(
+            color=_rgb_int(rgba), opacity=opacity, transparent=opacity < 1.0, **extra
+        )
+
+    def compact_mesh(self, part: _Part, material):
+        """The already loaded triangles (scale applied) as a binary triangle mesh."""
+        if part.index not in self._triangle_cache:
+            geom = self.robot.visual_model.geometryObjects[part.index].geometry
+            self._triangle_cache[part.index] = _triangles(geom)
+        tri = self._triangle_cache[part.index]
+        if tri is None:
+            return None
+        return self.Shape(self.mg.TriangularMeshGeometry(*tri), material, np.eye(4))
+
+    def primitive(self, geom, material):
+        import coal
+
+        mg = self.mg
+        if isinstance(geom, coal.Sphere):
+            return self.Shape(mg.Sphere(float(geom.radius)), material, np.eye(4))
+        if isinstance(geom, coal.Box):
+            return self.Shape(mg.Box([float(x) for x in 2 * geom.halfSide]), material, np.eye(4))
+        if isinstance(geom, coal.Cylinder):
+            cyl = mg.Cylinder(2 * float(geom.halfLength), float(geom.radius))
+            return self.Shape(cyl, material, _Y_TO_Z)
+        if isinstance(geom, coal.Cone):
+            # three.js cones point to +y (the apex is the top); coal's apex is at +z.
+            cone = mg.Cylinder(
+                2 * float(geom.halfLength), radiusTop=0.0, radiusBottom=float(geom.radius)
+            )
+            return self.Shape(cone, material, _Y_TO_Z)
+        if isinstance(geom, coal.Capsule):
+            return self.Shape(
+                mg.TriangularMeshGeometry(
+                    *_capsule(float(geom.radius), 2 * float(geom.halfLength))
+                ),
+                material,
+                np.eye(4),
+            )
+        if isinstance(geom, coal.Ellipsoid):
+            return self.Shape(mg.Sphere(1.0), material, np.diag([*map(float, geom.radii), 1.0]))
+        return None
+
+    def mesh_file(self, obj, material, keep_file_materials: bool):
+        path = Path(obj.meshPath)
+        suffix = path.suffix.lower()
+        scale = np.diag([*np.asarray(obj.meshScale, float).ravel()[:3], 1.0])
+        if not path.is_file() or suffix not in (".dae", ".stl", ".obj"):
+            return None
+        if suffix == ".dae":
+            text = path.read_text(errors="replace")
+            if keep_file_materials and not obj.overrideMaterial:
+                return self.ColladaObject(text, _collada_resources(path), scale)
+            return self.Shape(self.MeshFileGeometry(text, "dae"), material, scale)
+        if suffix == ".obj":
+            return self.Shape(
+                self.MeshFileGeometry(path.read_text(errors="replace"), "obj"), material, scale
+            )
+        stl = self.mg.StlMeshGeometry.from_file(str(path))
+        return self.Shape(self.MeshFileGeometry(stl.contents, "stl"), material, scale)
+
+    def scene_object(self, part: _Part, rgba: Any | None, compact: bool):
+        """The meshcat object of ``part``: own colours if ``rgba`` is None, else ``rgba``."""
+        import coal
+
+        obj = self.robot.visual_model.geometryObjects[part.index]
+        material = self.material(obj.meshColor if rgba is None else rgba)
+        geom = obj.geometry
+        try:
+            if isinstance(geom, coal.ShapeBase) and not isinstance(geom, coal.ConvexBase):
+                shape = self.primitive(geom, material)
+                if shape is not None:
+                    return shape
+            if compact:
+                shape = self.compact_mesh(part, material)
+                if shape is not None:
+                    return shape
+            if obj.meshPath:
+                shape = self.mesh_file(obj, material, keep_file_materials=rgba is None)
+                if shape is not None:
+                    return shape
+            shape = self.compact_mesh(part, material)
+            if shape is not None:
+                return shape
+        except (OSError, ValueError, RuntimeError) as exc:
+            warnings.warn(
+                f"Could not load the visual geometry {obj.name!r} of {self.robot.name!r}: "
+                f"{exc}. It is left out of the view.",
+                UserWarning,
+                stacklevel=3,
+            )
+            return None
+        warnings.warn(
+            f"The visual geometry {obj.name!r} of {self.robot.name!r} "
+            f"({type(geom).__name__}, mesh {obj.meshPath!r}) cannot be shown in meshcat; "
+            "it is left out of the view.",
+            UserWarning,
+            stacklevel=3,
+        )
+        return None
+
+
+def _capsule(radius: float, length: float, n: int = 24, m: int = 8):
+    """Vertices and triangles of a capsule along z: a cylinder with hemispherical ends."""
+    rings = []
+    for cap, sign in ((range(m, -1, -1), -1.0), (range(0, m + 1), 1.0)):
+        for k in cap:
+            phi = 0.5 * np.pi * k / m
+            rings.append((radius * np.cos(phi), sign * (0.5 * length + radius * np.sin(phi))))
+    theta = 2 * np.pi * np.arange(n) / n
+    vertices = np.array(
+        [[r * np.cos(a), r * np.sin(a), z] for (r, z) in rings for a in theta], dtype=np.float32
+    )
+    faces = []
+    for i in range(len(rings) - 1):
+        for j in range(n):
+            a, b = i * n + j, i * n + (j + 1) % n
+            c, d = a + n, b + n
+            faces += [[a, b, d], [a, d, c]]
+    return vertices, np.array(faces, dtype=np.uint32)
+
+
+# --------------------------------------------------------------------- kinematics
+class _Kinematics:
+    """Placements of the visual geometries and of the end-effector frame."""
+
+    def __init__(self, robot: Robot, frame: str) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.frame_id = robot.frame_id(frame)
+        self.geom_model = robot.visual_model if robot.visual_model is not None else None
+        self.geom_data = None if self.geom_model is None else pin.GeometryData(self.geom_model)
+
+    def placements(self, q: np.ndarray) -> list[np.ndarray]:
+        """Homogeneous transforms ``(4, 4)`` of every visual geometry at ``q``."""
+        pin.forwardKinematics(self.model, self.data, q)
+        if self.geom_model is None:
+            return []
+        pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
+        return [np.array(m.homogeneous) for m in self.geom_data.oMg]
+
+    def tool_path(self, qs: np.ndarray) -> np.ndarray:
+        """End-effector positions ``(3, N)`` [m] of the configurations ``qs`` ``(N, nq)``."""
+        out = np.empty((3, qs.shape[0]))
+        for k, q in enumerate(qs):
+            pin.forwardKinematics(self.model, self.data, q)
+            out[:, k] = pin.updateFramePlacement(self.model, self.data, self.frame_id).translation
+        return out
+
+    def key_points(self, qs: np.ndarray) -> np.ndarray:
+        """Joint origins and the end-effector, ``(3, M)`` [m], over the configurations."""
+        pts = []
+        for q in qs:
+            pin.forwardKinematics(self.model, self.data, q)
+            pts += [np.array(m.translation) for m in self.data.oMi]
+            pts.append(pin.updateFramePlacement(self.model, self.data, self.frame_id).translation)
+        return np.array(pts).T
+
+
+def _camera_position(points: np.ndarray) -> np.ndarray:
+    """A world camera position [m] that frames ``points`` ``(3, M)`` seen from the origin.
+
+    meshcat 0.3.2 orbits around the world origin, so the camera looks there. A planar arm is
+    seen square-on (along the normal of its plane); any other arm from an oblique view.
+    """
+    pts = np.asarray(points, float)
+    radius = max(float(np.max(np.linalg.norm(pts, axis=0))), 0.3) if pts.size else 1.0
+    direction = np.array([1.0, -1.6, 0.8])
+    centred = pts - pts.mean(axis=1, keepdims=True)
+    if pts.shape[1] >= 3:
+        _, s, vt = np.linalg.svd(centred.T, full_matrices=False)
+        if s[0] > 1e-9 and s[-1] < 0.05 * s[0]:
+            normal = vt[-1]
+            if normal @ np.array([0.1, -1.0, 0.3]) < 0:
+                normal = -normal
+            direction = normal + np.array([0.0, 0.0, 0.25])
+    direction = direction / np.linalg.norm(direction)
+    return 1.5 * radius * direction
+
+
+def _path_points(points: np.ndarray) -> np.ndarray:
+    if points.shape[1] <= MAX_PATH_POINTS:
+        return points
+    keep = np.unique(np.linspace(0, points.shape[1] - 1, MAX_PATH_POINTS).round().astype(int))
+    return points[:, keep]

@@ -1,0 +1,456 @@
+"""The live viewer: :class:`Viewer` shows a robot and plays motions on a loopback server."""
+
+from __future__ import annotations
+
+import contextlib
+import subprocess
+import threading
+import time
+import weakref
+from collections.abc import Iterator
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from rasmc.exceptions import ConfigurationError, ShapeError, VisualizationError
+from rasmc.viz import server
+from rasmc.viz._meshcat import import_meshcat
+from rasmc.viz.motion import (
+    DEFAULT_FPS,
+    _as_configuration,
+    _as_configurations,
+    _check_trajectory,
+    _decimate,
+    _frame_times,
+    _interpolate,
+    _positive,
+)
+from rasmc.viz.notebook import inline_html
+from rasmc.viz.scene import (
+    ACTUAL,
+    ACTUAL_PATH_COLOR,
+    DESIRED,
+    DESIRED_PATH_COLOR,
+    GHOST_COLOR,
+    PATHS,
+    _camera_position,
+    _Kinematics,
+    _node_name,
+    _path_points,
+    _rgb_int,
+    _SceneBuilder,
+)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rasmc.robot import Robot
+
+__all__ = ["Viewer"]
+
+
+class Viewer:
+    """A live meshcat view of a robot, on a server that listens on 127.0.0.1 only.
+
+    The actual robot is drawn with its own colours; the desired motion appears as a
+    translucent ghost (:data:`GHOST_COLOR`) once a desired configuration is given; the
+    end-effector paths are lines (:data:`ACTUAL_PATH_COLOR`, :data:`DESIRED_PATH_COLOR`).
+
+    Example::
+
+        with Viewer(robot) as viewer:
+            print(viewer.url())              # open it in a browser
+            viewer.wait_for_browser(60)
+            viewer.play(t, q, q_desired, speed=0.5)
+
+    Args:
+        robot: The robot to show (its ``visual_model`` supplies the geometry).
+        frame: Name of the frame whose path is drawn. Default:
+            ``robot.end_effector_frame()``.
+        zmq_url: Connect to an already running meshcat server (e.g. ``meshcat-server``)
+            at this ZeroMQ URL instead of starting one; that server is left running on
+            :meth:`close`.
+        compact_meshes: Send meshes as binary triangle arrays (one colour per part) rather
+            than the mesh files with their own materials. Smaller, plainer.
+        ghost_color: RGBA colour of the desired-motion ghost, components in [0, 1].
+        startup_timeout: Seconds to wait for the server to start.
+
+    Raises:
+        VisualizationError: the server could not be started or reached.
+        UnknownJointError: ``frame`` is not a frame of the robot.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        frame: str | None = None,
+        zmq_url: str | None = None,
+        compact_meshes: bool = False,
+        ghost_color: tuple[float, float, float, float] = GHOST_COLOR,
+        startup_timeout: float = 20.0,
+    ) -> None:
+        self.robot = robot
+        self.frame = frame if frame is not None else robot.end_effector_frame()
+        self._kin = _Kinematics(robot, self.frame)  # validates the frame name
+        self._builder = _SceneBuilder(robot)
+        self.compact_meshes = bool(compact_meshes)
+        self.ghost_color = tuple(float(c) for c in ghost_color)
+        self._proc: subprocess.Popen | None = None
+        self._stderr = None
+        self._vis = None
+        self._closed = False
+        self._loaded: set[str] = set()
+        self._root_name = _node_name(robot.name)
+        self._reader: threading.Thread | None = None
+        try:
+            if zmq_url is None:
+                zmq_url = self._start_server(startup_timeout)
+            self._connect(zmq_url)
+            self._load(ACTUAL)
+            q0 = robot.q_reference if robot.q_reference.shape == (robot.nq,) else robot.neutral()
+            self._place(ACTUAL, self._kin.placements(q0))
+            self._set_camera(self._kin.key_points(q0[None, :]))
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ lifetime
+    def _start_server(self, timeout: float) -> str:
+        import tempfile
+
+        self._stderr = tempfile.TemporaryFile()
+        self._proc = server.spawn(self._stderr)
+        # Ends the server if this Viewer is garbage-collected or Python exits unclosed.
+        self._finalizer = weakref.finalize(self, server.stop_process, self._proc)
+        zmq_url, self._web_url, self._reader = server.wait_for_urls(
+            self._proc, self._stderr, timeout
+        )
+        return zmq_url
+
+    def _connect(self, zmq_url: str) -> None:
+        """Connect a meshcat window (one REQ socket, with timeouts) to the server."""
+        web_url = getattr(self, "_web_url", None)
+        self._vis, self._web_url = server.connect(zmq_url, self._proc, web_url)
+        self._zmq_url = zmq_url
+
+    def close(self) -> None:
+        """Close the connection and end the server process this viewer started."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._vis is not None:
+            with contextlib.suppress(Exception):
+                self._vis.window.zmq_socket.close(linger=0)
+        server.stop_process(self._proc)
+        if self._reader is not None and self._proc is not None and self._proc.stdout is not None:
+            self._reader.join(timeout=2)  # it ends at the pipe's end of file
+            if not self._reader.is_alive():
+                self._proc.stdout.close()
+        if self._stderr is not None:
+            self._stderr.close()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else self.url()
+        return f"Viewer({self.robot.name!r}, {state})"
+
+    # ----------------------------------------------------------------- accessors
+    def url(self) -> str:
+        """The viewer's web page, ``http://127.0.0.1:PORT/static/``."""
+        return self._web_url
+
+    @property
+    def zmq_url(self) -> str:
+        """ZeroMQ URL of the server (``tcp://127.0.0.1:PORT``)."""
+        return self._zmq_url
+
+    @property
+    def server_pid(self) -> int | None:
+        """PID of the server process started by this viewer (None if it connected to one)."""
+        return None if self._proc is None else self._proc.pid
+
+    @property
+    def visualizer(self):
+        """The underlying ``meshcat.Visualizer`` (scene root ``/meshcat``)."""
+        self._check_open()
+        return self._vis
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` has been called."""
+        return self._closed
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise VisualizationError("The viewer is closed; create a new Viewer.")
+
+    @contextlib.contextmanager
+    def _guard(self, what: str) -> Iterator[None]:
+        self._check_open()
+        import zmq
+
+        try:
+            yield
+        except zmq.ZMQError as exc:
+            alive = "" if self._proc is None or self._proc.poll() is None else " (it has exited)"
+            raise VisualizationError(
+                f"meshcat server at {self._zmq_url} did not answer while {what}{alive}: {exc}."
+            ) from exc
+
+    def _node(self, *names: str):
+        return self._vis[self._root_name + "/" + "/".join(names)]
+
+    # ---------------------------------------------------------------- browsers
+    def browser_count(self) -> int:
+        """Number of browser pages connected to the server (only for its own server)."""
+        if self._proc is None:
+            raise VisualizationError(
+                "browser_count() needs the server started by this Viewer (zmq_url was given)."
+            )
+        with self._guard("counting browsers"):
+            return server.browser_count(self._vis.window.zmq_socket)
+
+    def wait_for_browser(self, timeout: float | None = 60.0) -> None:
+        """Block until a browser shows the viewer's page.
+
+        Args:
+            timeout: Seconds to wait; None waits for ever.
+
+        Raises:
+            VisualizationError: no browser connected within ``timeout``.
+        """
+        if self._proc is None:  # someone else's server: meshcat's own blocking wait
+            with self._guard("waiting for a browser"):
+                self._vis.wait()
+            return
+        deadline = None if timeout is None else time.monotonic() + float(timeout)
+        while self.browser_count() == 0:
+            if deadline is not None and time.monotonic() > deadline:
+                raise VisualizationError(
+                    f"No browser opened {self.url()} within {timeout:g} s. Open that address "
+                    "(it is on this machine only), or write an HTML file with export_html()."
+                )
+            time.sleep(0.1)
+
+    def open(self) -> None:
+        """Open the viewer's page in the default web browser."""
+        import webbrowser
+
+        webbrowser.open(self.url(), new=2)
+
+    # ------------------------------------------------------------------- scene
+    def _load(self, which: str) -> None:
+        if which in self._loaded:
+            return
+        rgba = None if which == ACTUAL else self.ghost_color
+        compact = self.compact_meshes or which == DESIRED
+        with self._guard(f"loading the {which} robot"):
+            for part in self._builder.parts:
+                obj = self._builder.scene_object(part, rgba, compact)
+                if obj is not None:
+                    self._node(which, part.name).set_object(obj)
+        self._loaded.add(which)
+
+    def _place(self, which: str, placements: list[np.ndarray], moving_only: bool = False) -> None:
+        with self._guard(f"placing the {which} robot"):
+            for part in self._builder.parts:
+                if moving_only and part.joint == 0:
+                    continue
+                self._node(which, part.name).set_transform(placements[part.index])
+
+    def _set_camera(self, points: np.ndarray) -> None:
+        x, y, z = _camera_position(points)
+        with self._guard("placing the camera"):
+            # meshcat's camera sits in a y-up frame rotated +90 deg about x: (x, z, -y).
+            self._vis["/Cameras/default/rotated/<object>"].set_property(
+                "position", [float(x), float(z), float(-y)]
+            )
+
+    def _draw_path(self, which: str, points: np.ndarray) -> None:
+        mg = self._builder.mg
+        color = ACTUAL_PATH_COLOR if which == ACTUAL else DESIRED_PATH_COLOR
+        pts = _path_points(np.asarray(points, float)).astype(np.float32)
+        with self._guard("drawing a path"):
+            self._node(PATHS, which).set_object(
+                mg.Line(
+                    mg.PointsGeometry(pts),
+                    mg.LineBasicMaterial(color=_rgb_int(color), linewidth=2),
+                )
+            )
+
+    def show(self, q: Any, q_desired: Any = None) -> None:
+        """Place the robot at ``q`` ``(nq,)`` and, if given, the ghost at ``q_desired``.
+
+        Raises:
+            ShapeError: a configuration does not have shape ``(nq,)``.
+        """
+        q = _as_configuration(self.robot, q, "q")
+        qd = None if q_desired is None else _as_configuration(self.robot, q_desired, "q_desired")
+        self._place(ACTUAL, self._kin.placements(q))
+        if qd is not None:
+            self._load(DESIRED)
+            self._place(DESIRED, self._kin.placements(qd))
+            self.set_visible(DESIRED, True)
+
+    def set_visible(self, which: str, visible: bool) -> None:
+        """Show or hide ``"actual"`` (robot), ``"desired"`` (ghost) or ``"paths"``."""
+        if which not in (ACTUAL, DESIRED, PATHS):
+            raise ConfigurationError(
+                f"Unknown scene part {which!r}; use 'actual', 'desired' or 'paths'."
+            )
+        with self._guard("changing visibility"):
+            self._node(which).set_property("visible", bool(visible))
+
+    def show_paths(self, q: Any, q_desired: Any = None) -> None:
+        """Draw the end-effector path of ``q`` ``(N, nq)`` (and of ``q_desired``) as lines."""
+        qs = np.asarray(q, dtype=float)
+        if qs.ndim != 2:
+            raise ShapeError(f"q has shape {qs.shape}; it must be (N, nq = {self.robot.nq}).")
+        n = qs.shape[0]
+        qs = _as_configurations(self.robot, qs, n, "q")
+        self._draw_path(ACTUAL, self._kin.tool_path(_decimate(qs)))
+        if q_desired is not None:
+            qd = _as_configurations(self.robot, q_desired, n, "q_desired")
+            self._draw_path(DESIRED, self._kin.tool_path(_decimate(qd)))
+
+    def play(
+        self,
+        t: Any,
+        q: Any,
+        q_desired: Any = None,
+        speed: float = 1.0,
+        *,
+        fps: float = DEFAULT_FPS,
+        paths: bool = True,
+    ) -> int:
+        """Replay a motion live, at real time times ``speed``; blocks until the end.
+
+        Each display frame shows the configuration interpolated at the current time (on
+        the configuration manifold), so ``speed`` and ``fps`` do not depend on the
+        sampling of ``t``. The last frame is the last sample.
+
+        Args:
+            t: Sample times, shape ``(N,)`` [s], non-decreasing.
+            q: Actual configurations, shape ``(N, nq)``.
+            q_desired: Desired configurations, shape ``(N, nq)``, shown as the ghost.
+            speed: Playback rate: 1 is real time, 2 twice as fast, 0.5 slow motion.
+            fps: Display frames per second [1/s].
+            paths: Draw the end-effector paths first.
+
+        Returns:
+            The number of frames displayed.
+
+        Raises:
+            ShapeError: an array has the wrong shape.
+            ConfigurationError: ``t`` decreases, values are not finite, or ``speed`` or
+                ``fps`` is not positive.
+        """
+        t, q, qd = _check_trajectory(self.robot, t, q, q_desired)
+        speed = _positive(speed, "speed")
+        period = 1.0 / _positive(fps, "fps")
+        if qd is not None:
+            self._load(DESIRED)
+            self.set_visible(DESIRED, True)
+        if paths:
+            self.show_paths(q, qd)
+        duration = float(t[-1] - t[0])
+        model = self.robot.model
+        frames = 0
+        start = time.perf_counter()
+        while True:
+            s = min((time.perf_counter() - start) * speed, duration)
+            self._place(ACTUAL, self._kin.placements(_interpolate(model, t, q, t[0] + s)))
+            if qd is not None:
+                self._place(DESIRED, self._kin.placements(_interpolate(model, t, qd, t[0] + s)))
+            frames += 1
+            if s >= duration:
+                return frames
+            next_frame = start + frames * period
+            time.sleep(max(0.0, next_frame - time.perf_counter()))
+
+    def animate(
+        self,
+        t: Any,
+        q: Any,
+        q_desired: Any = None,
+        *,
+        fps: float = DEFAULT_FPS,
+        play: bool = True,
+        repetitions: int = 1,
+        paths: bool = True,
+    ) -> int:
+        """Send the motion to the browser as a meshcat animation (play/pause/scrub there).
+
+        The motion is resampled at ``fps`` (keyframes at ``k / fps`` seconds after
+        ``t[0]``, the last one at ``t[-1]``); each moving geometry gets one clip with a
+        position and a quaternion track. Geometry fixed to the world is not animated.
+
+        Args:
+            t: Sample times, shape ``(N,)`` [s], non-decreasing.
+            q: Actual configurations, shape ``(N, nq)``.
+            q_desired: Desired configurations, shape ``(N, nq)``, animated as the ghost.
+            fps: Keyframe rate [1/s].
+            play: Start playing at once.
+            repetitions: How many times the animation plays.
+            paths: Draw the end-effector paths.
+
+        Returns:
+            The number of keyframes.
+        """
+        ma = import_meshcat().animation
+        t, q, qd = _check_trajectory(self.robot, t, q, q_desired)
+        fps = _positive(fps, "fps")
+        times = _frame_times(float(t[-1] - t[0]), fps)
+        model = self.robot.model
+        frames_q = np.array([_interpolate(model, t, q, t[0] + s) for s in times])
+        frames_qd = (
+            None if qd is None else np.array([_interpolate(model, t, qd, t[0] + s) for s in times])
+        )
+        roles = [(ACTUAL, frames_q)] + ([] if frames_qd is None else [(DESIRED, frames_qd)])
+        anim = ma.Animation(default_framerate=fps)
+        for which, qs in roles:
+            self._load(which)
+            self._place(which, self._kin.placements(qs[0]))
+            for k, (s, qk) in enumerate(zip(times, qs, strict=True)):
+                placements = self._kin.placements(qk)
+                frame_index = k if abs(s * fps - k) < 1e-6 else s * fps
+                with anim.at_frame(self._vis, frame_index) as frame:
+                    for part in self._builder.parts:
+                        if part.joint != 0:
+                            node = frame[self._root_name + "/" + which + "/" + part.name]
+                            node.set_transform(placements[part.index])
+        if frames_qd is not None:
+            self.set_visible(DESIRED, True)
+        if paths:
+            self._draw_path(ACTUAL, self._kin.tool_path(frames_q))
+            if frames_qd is not None:
+                self._draw_path(DESIRED, self._kin.tool_path(frames_qd))
+        pts = self._kin.key_points(_decimate(frames_q, 60))
+        self._set_camera(pts)
+        with self._guard("sending the animation"):
+            self._vis.set_animation(anim, play=play, repetitions=int(repetitions))
+        return len(times)
+
+    # ------------------------------------------------------------------- html
+    def static_html(self) -> str:
+        """The current scene as one self-contained HTML page (meshcat's static HTML)."""
+        with self._guard("fetching the static HTML"):
+            return self._vis.static_html()
+
+    def jupyter_cell(self, height: int = 400):
+        """An ``IPython.display.HTML`` that embeds the live viewer (an iframe of the URL).
+
+        Make it the last expression of a notebook cell. The notebook's browser must reach
+        127.0.0.1 on this machine; otherwise use :meth:`render_static` or
+        :func:`inline_html` on an exported file.
+        """
+        self._check_open()
+        return self._vis.jupyter_cell(height=height)
+
+    def render_static(self, height: int = 400):
+        """An ``IPython.display.HTML`` embedding a snapshot of the scene (iframe srcdoc)."""
+        return inline_html(self.static_html(), height=height)
