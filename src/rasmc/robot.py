@@ -605,7 +605,7 @@ def _portable_path(path: str | None) -> str:
     """A project robot's path as its short name; other paths relative to the cwd if inside."""
     if path is None:
         return ""
-    from rasmc.robots import project_robot_names, robot_path
+    from rasmc._project_robots import project_robot_names, robot_path
 
     for name in project_robot_names():
         if Path(path).resolve() == robot_path(name).resolve():

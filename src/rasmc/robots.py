@@ -3,37 +3,14 @@
 from __future__ import annotations
 
 import os
-from importlib import resources
 from pathlib import Path
 
+from rasmc._project_robots import PROJECT_ROBOTS as _PROJECT_ROBOTS
+from rasmc._project_robots import project_robot_names, robot_path
 from rasmc.exceptions import UnknownRobotError
 from rasmc.robot import Robot, example_robot_names
 
 __all__ = ["load_robot", "project_robot_names", "robot_from_spec", "robot_path"]
-
-_PROJECT_ROBOTS = {"two_link": "two_link.urdf"}
-
-
-def _robots_dir() -> Path:
-    try:  # installed wheel: robots/ is packaged as rasmc/robots_data
-        packaged = resources.files("rasmc").joinpath("robots_data")
-        if packaged.is_dir():
-            return Path(str(packaged))
-    except (ModuleNotFoundError, TypeError):  # pragma: no cover
-        pass
-    return Path(__file__).resolve().parents[2] / "robots"  # source checkout / editable install
-
-
-def project_robot_names() -> list[str]:
-    """Names of the robots in the project's ``robots/`` folder."""
-    return sorted(_PROJECT_ROBOTS)
-
-
-def robot_path(name: str) -> Path:
-    """Path of the URDF of a project robot (e.g. ``"two_link"``)."""
-    if name not in _PROJECT_ROBOTS:
-        raise UnknownRobotError(name, project_robot_names(), where="rasmc's robots/ folder")
-    return _robots_dir() / _PROJECT_ROBOTS[name]
 
 
 def load_robot(spec: str | os.PathLike, **kwargs) -> Robot:

@@ -1,0 +1,180 @@
+"""No import cycle anywhere in src/rasmc: its modules form a layered graph.
+
+The graph is read from the source with :mod:`ast` (nothing is imported to build it). An
+edge ``a -> b`` means module ``a`` has an ``import`` statement naming module ``b`` of the
+package; ``from rasmc.x import name`` is an edge to ``rasmc.x.name`` when that is a module
+(a submodule), else to ``rasmc.x``. Imports under ``if TYPE_CHECKING:`` are left out: they
+never run.
+
+Two graphs are checked:
+
+* module-level imports only: these run when a module is imported, and a cycle among them
+  is what breaks (a partially initialised module, an ImportError depending on which module
+  is imported first);
+* all imports, those inside functions too: a deferred import does not fail, but a cycle
+  through it still ties two modules together (neither can be understood, tested or moved
+  alone). rasmc keeps this graph acyclic as well, so a function-level import is only a
+  way to defer a heavy dependency, never a way around the layering.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+PACKAGE = "rasmc"
+
+
+def module_files(src: Path = SRC) -> dict[str, Path]:
+    """Every module of the package: dotted name -> file (``pkg/__init__.py`` is ``pkg``)."""
+    out = {}
+    for path in sorted((src / PACKAGE).rglob("*.py")):
+        parts = list(path.relative_to(src).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        out[".".join(parts)] = path
+    return out
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _imports(tree: ast.Module, module_level_only: bool):
+    """The Import/ImportFrom nodes of a module (not under ``if TYPE_CHECKING``)."""
+    found = []
+
+    def visit(node: ast.AST, in_function: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and _is_type_checking(child.test):
+                for sub in child.orelse:
+                    visit_stmt(sub, in_function)
+                continue
+            visit_stmt(child, in_function)
+
+    def visit_stmt(child: ast.AST, in_function: bool) -> None:
+        if isinstance(child, ast.Import | ast.ImportFrom):
+            if not (module_level_only and in_function):
+                found.append(child)
+            return
+        nested = in_function or isinstance(
+            child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda
+        )
+        visit(child, nested)
+
+    visit(tree, False)
+    return found
+
+
+def _resolve(name: str, modules: dict[str, Path]) -> str | None:
+    """The most specific module of the package that ``name`` (dotted) names, if any."""
+    parts = name.split(".")
+    while parts:
+        candidate = ".".join(parts)
+        if candidate in modules:
+            return candidate
+        parts.pop()
+    return None
+
+
+def import_graph(module_level_only: bool, src: Path = SRC) -> dict[str, set[str]]:
+    """Intra-package import edges of every module (see the module docstring)."""
+    modules = module_files(src)
+    graph: dict[str, set[str]] = {name: set() for name in modules}
+    for name, path in modules.items():
+        is_package = path.name == "__init__.py"
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for node in _imports(tree, module_level_only):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            else:
+                if node.level:  # relative: from . import x / from ..y import z
+                    base = name.split(".") if is_package else name.split(".")[:-1]
+                    base = base[: len(base) - (node.level - 1)]
+                    stem = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    stem = node.module or ""
+                targets = [f"{stem}.{alias.name}" for alias in node.names] or [stem]
+            for target in targets:
+                resolved = _resolve(target, modules)
+                if resolved is not None and resolved != name:
+                    graph[name].add(resolved)
+    return graph
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of ``graph`` as ``[a, b, ..., a]``, or None (depth-first search)."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def dfs(node: str) -> list[str] | None:
+        state[node] = 1
+        path.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                return path[path.index(nxt) :] + [nxt]
+            if nxt not in state:
+                cycle = dfs(nxt)
+                if cycle:
+                    return cycle
+        path.pop()
+        state[node] = 2
+        return None
+
+    for start in sorted(graph):
+        if start not in state:
+            cycle = dfs(start)
+            if cycle:
+                return cycle
+    return None
+
+
+# ------------------------------------------------------------- the checker itself
+def test_the_cycle_finder_finds_a_planted_cycle_and_passes_a_dag():
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"a"}}) == ["a", "a"]
+    assert find_cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_the_graph_sees_the_imports_it_should(tmp_path):
+    pkg = tmp_path / PACKAGE
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("from rasmc.a import f\n")
+    (pkg / "a.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from rasmc import b\n"
+        "def f():\n    from rasmc.sub import c\n"
+    )
+    (pkg / "b.py").write_text("import numpy\nimport rasmc.sub.c\nfrom . import a\n")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "c.py").write_text("from .. import a as _a\nfrom rasmc.sub import d\n")
+    top = import_graph(module_level_only=True, src=tmp_path)
+    assert top == {
+        "rasmc": {"rasmc.a"},
+        "rasmc.a": set(),  # TYPE_CHECKING and function-level imports left out
+        "rasmc.b": {"rasmc.sub.c", "rasmc.a"},  # numpy is not in the package
+        "rasmc.sub": set(),
+        "rasmc.sub.c": {"rasmc.a", "rasmc.sub"},  # sub.d is no module: the package sub
+    }
+    assert find_cycle(top) is None
+    every = import_graph(module_level_only=False, src=tmp_path)
+    assert every["rasmc.a"] == {"rasmc.sub.c"}
+    assert find_cycle(every) == ["rasmc.a", "rasmc.sub.c", "rasmc.a"]
+
+
+# ------------------------------------------------------------------- the package
+def test_every_module_is_in_the_graph():
+    graph = import_graph(module_level_only=True)
+    assert {"rasmc", "rasmc.robot", "rasmc.robots", "rasmc.cli", "rasmc.viz"} <= set(graph)
+    assert "rasmc.robot" in graph["rasmc.robots"]  # robots builds on robot
+
+
+@pytest.mark.parametrize("module_level_only", [True, False], ids=["module-level", "all"])
+def test_no_import_cycle_in_src(module_level_only):
+    cycle = find_cycle(import_graph(module_level_only))
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
