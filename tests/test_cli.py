@@ -339,11 +339,14 @@ def test_viz_bad_speed(capsys, short_result):
 
 # ------------------------------------------------------------------ examples
 def test_examples_command_runs_and_writes(capsys, tmp_path):
-    code, out, _ = run(
-        capsys, "examples", "panda_fourier", "--duration", "0.5", "-o", str(tmp_path)
+    code, out, err = run(
+        capsys, "examples", "panda_fourier", "--duration", "0.5", "-o", str(tmp_path), "--progress"
     )
     assert code == 0
     assert "computed_torque" in out and "rasmc" in out
+    # One progress bar per controller's run, each under the example's name.
+    assert "panda_fourier: rasmc" in err and "panda_fourier: computed_torque" in err
+    assert all("100.0%" in bar for bar in err.split("panda_fourier: ")[1:])
     folder = tmp_path / "panda_fourier"
     for name in (
         "metrics.json",

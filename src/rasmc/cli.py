@@ -8,6 +8,7 @@
     rasmc robots [--json]
     rasmc presets
     rasmc viz RESULT_DIR [--html FILE] [--speed S] [--open]
+    rasmc examples [NAME ...] [--out DIR] [--duration S]
 
 ``SCENARIO`` is a TOML file or a preset name (``rasmc presets`` lists them); ``ROBOT`` is a
 project robot, an example-robot-data name or a URDF path. Exit status: 0 success, 1 the run
@@ -188,7 +189,43 @@ def _error(text: str) -> None:
 
 
 def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
+    return _cli_words(" ".join(str(exc).split()))
+
+
+#: The sub-command being run (set by :func:`main`), for the CLI's own words in messages.
+_command: str | None = None
+
+#: Advice in library messages that names an API keyword -> the CLI's words, per sub-command
+#: (``"*"``: any other). The library's messages stay written for Python callers.
+_CLI_HINTS: tuple[tuple[str, dict[str, str]], ...] = (
+    (
+        "pass fix_base=True",
+        {
+            "inspect": "pass --fix-base",
+            "run": "set fix_base = true in the scenario's [robot] section "
+            "(or --set robot.fix_base=true)",
+            "*": "pass --fix-base (rasmc inspect) or set robot.fix_base = true (a scenario)",
+        },
+    ),
+    ("write an HTML file with export_html()", {"*": "write an HTML file with --html FILE"}),
+    (
+        "or use Robot.from_example_robot_data(name)",
+        {"*": "or an example-robot-data name (rasmc robots lists them)"},
+    ),
+    (
+        "load its URDF with Robot.from_urdf(path, package_dirs=...) instead",
+        {"*": "give the path of its URDF file instead"},
+    ),
+    ("and load it with Robot.from_urdf", {"*": "and give the path of that URDF file"}),
+)
+
+
+def _cli_words(text: str) -> str:
+    """``text`` with the API advice of :data:`_CLI_HINTS` in the command line's words."""
+    for api, cli_words in _CLI_HINTS:
+        if api in text:
+            text = text.replace(api, cli_words.get(_command or "", cli_words["*"]))
+    return text
 
 
 # ----------------------------------------------------------------------- commands
@@ -401,17 +438,65 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: The names of :data:`rasmc.examples.EXAMPLES` (here so that ``--help`` imports nothing).
+EXAMPLE_NAMES = ("ur5_pick_and_place", "panda_fourier", "kinova_pick_and_drop")
+
+
+class _ExampleProgress:
+    """``progress(controller, fraction)`` of one example: one bar per controller's run."""
+
+    def __init__(self, args: argparse.Namespace, name: str, duration: float) -> None:
+        self.args, self.name, self.duration = args, name, duration
+        self.key: str | None = None
+        self.bar: ProgressBar | None = None
+
+    def __call__(self, key: str, fraction: float) -> None:
+        if key != self.key:
+            self.close()
+            self.key = key
+            self.bar = _progress_for(self.args, self.duration)
+            if self.bar is not None:
+                self.bar.stream.write(f"{self.name}: {key}\n")
+        if self.bar is not None:
+            self.bar(fraction)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
 def _cmd_examples(args: argparse.Namespace) -> int:
-    from rasmc.examples import EXAMPLES
+    from rasmc.examples import EXAMPLES, shortest_duration
+    from rasmc.exceptions import TrajectoryLimitError
 
     unknown = [n for n in args.names if n not in EXAMPLES]
     if unknown:
         raise ScenarioError("", f"unknown example(s) {unknown}; the examples are {list(EXAMPLES)}")
     for name in args.names or list(EXAMPLES):
         out = Path(args.out) / name
-        result = EXAMPLES[name](duration=args.duration, out=out)
-        print(result.summary())
-        print(f"Wrote {out}\n")
+        progress = _ExampleProgress(args, name, args.duration)
+        try:
+            result = EXAMPLES[name](duration=args.duration, out=out, progress=progress)
+        except TrajectoryLimitError as exc:
+            shortest = shortest_duration(name)
+            _error(
+                f"rasmc: error: {_one_line(exc)} The example's reference scales with --duration; "
+                f"the shortest that keeps it within the limits is --duration {shortest:g}."
+            )
+            return EXIT_USAGE
+        except SimulationInterrupted:
+            raise
+        except SimulationError as exc:
+            _error(f"rasmc: run failed: example {name!r}: {_one_line(exc)}")
+            return EXIT_FAILED
+        except RasmcError as exc:
+            _error(f"rasmc: error: example {name!r}: {_one_line(exc)}")
+            return EXIT_USAGE
+        finally:
+            progress.close()
+        _say(args, result.summary())
+        _say(args, f"Wrote {out}\n")
     return EXIT_OK
 
 
@@ -579,11 +664,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the worked any-URDF examples (UR5, Panda, Kinova)",
         description="Run the worked examples of rasmc.examples: the paper's controller "
         "against computed torque on the nominal model, with an unknown payload. Each writes "
-        "both result folders, metrics.json and figures under OUT/NAME.",
+        "both result folders, metrics.json and figures under OUT/NAME. The examples: "
+        + ", ".join(EXAMPLE_NAMES)
+        + ".",
     )
-    p.add_argument("names", nargs="*", metavar="NAME", help="examples to run (default: all)")
+    p.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help=f"examples to run, from {', '.join(EXAMPLE_NAMES)} (default: all)",
+    )
     p.add_argument("-o", "--out", default="out/examples", help="output folder (out/examples)")
-    p.add_argument("--duration", type=_positive_float, default=6.0, metavar="S", help="seconds (6)")
+    p.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=6.0,
+        metavar="S",
+        help="seconds (6); the UR5 and Kinova references scale with it (too short a run leaves "
+        "their velocity limits: the error says the shortest)",
+    )
+    _add_progress(p)
     p.set_defaults(func=_cmd_examples)
 
     p = sub.add_parser(
@@ -621,6 +721,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    global _command
+    _command = args.command
     try:
         return int(args.func(args))
     except SimulationInterrupted as exc:

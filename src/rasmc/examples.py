@@ -33,6 +33,7 @@ the comparison in ``out/metrics.json``.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
@@ -43,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from rasmc.controllers import ComputedTorque, Controller, NominalCoriolisBound, RobustAdaptiveSMC
+from rasmc.exceptions import ConfigurationError, TrajectoryLimitError
 from rasmc.partitions import estimate_links, nominal_estimate
 from rasmc.payload import Payload, attach_payload, payload_events
 from rasmc.results import SimulationResult, to_jsonable
@@ -59,6 +61,7 @@ __all__ = [
     "panda_fourier",
     "run_comparison",
     "sampled_layer_thickness",
+    "shortest_duration",
     "ur5_pick_and_place",
 ]
 
@@ -204,7 +207,10 @@ def run_comparison(
     :class:`~rasmc.exceptions.TrajectoryLimitError`). The initial state is the reference at
     ``t = 0``. See the module docstring for the gains.
     """
-    check_limits(reference, nominal)
+    try:
+        check_limits(reference, nominal)
+    except TrajectoryLimitError as exc:
+        raise TrajectoryLimitError(f"example {name!r} (duration {duration:g} s): {exc}") from exc
     partition = estimate_links(
         nominal,
         links,
@@ -305,26 +311,9 @@ def run_comparison(
 
 
 # ----------------------------------------------------------------------------- UR5
-def ur5_pick_and_place(
-    duration: float = 6.0,
-    out: str | os.PathLike | None = None,
-    *,
-    payload_mass: float = 2.0,
-    pick_up_at: float = 2.0,
-    frame: str | None = None,
-    **kwargs,
-) -> ExampleResult:
-    """UR5 through pick-and-place via points; an unknown payload is picked up at ``pick_up_at``.
-
-    The reference is a :class:`~rasmc.trajectories.MinimumJerk` path from a home posture to
-    a pick posture (reached at ``pick_up_at``), then to a place posture and back, scaled to
-    ``duration``. The payload is a 2 kg box (0.1 m cube, centre 5 cm out along the tool's
-    z axis) at the tool frame (default :meth:`Robot.end_effector_frame`, ``tool0``). Other
-    keyword arguments go to :func:`run_comparison` (gains, rates, ``controllers``).
-    """
-    nominal = load_robot("ur5")
-    frame = frame or nominal.end_effector_frame()
-    payload = Payload.box(payload_mass, (0.1, 0.1, 0.1), frame, com=(0.0, 0.0, 0.05))
+def _ur5_reference(duration: float, pick_up_at: float | None = None) -> MinimumJerk:
+    """The UR5 example's via points; the pick-up at ``duration / 3`` unless given."""
+    pick_up_at = duration / 3.0 if pick_up_at is None else pick_up_at
     home = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
     pick = home + np.array([0.6, 0.35, -0.3, 0.25, 0.0, 0.5])
     lift = home + np.array([0.9, 0.0, -0.1, 0.4, 0.2, 0.8])
@@ -333,7 +322,33 @@ def ur5_pick_and_place(
     times = np.array([0.0, pick_up_at, pick_up_at + 0.3 * rest, pick_up_at + 0.65 * rest, duration])
     if not np.all(np.diff(times) > 0):
         times = np.linspace(0.0, duration, 5)
-    reference = MinimumJerk(np.vstack([home, pick, lift, place, home]), times)
+    return MinimumJerk(np.vstack([home, pick, lift, place, home]), times)
+
+
+def ur5_pick_and_place(
+    duration: float = 6.0,
+    out: str | os.PathLike | None = None,
+    *,
+    payload_mass: float = 2.0,
+    pick_up_at: float | None = None,
+    frame: str | None = None,
+    **kwargs,
+) -> ExampleResult:
+    """UR5 through pick-and-place via points; an unknown payload is picked up at ``pick_up_at``.
+
+    The reference is a :class:`~rasmc.trajectories.MinimumJerk` path from a home posture to
+    a pick posture (reached at ``pick_up_at``, default ``duration / 3``: 2 s of the 6 s),
+    then to a place posture and back; all its times scale with ``duration`` (the shortest
+    duration within the UR5's limits is :func:`shortest_duration`). The payload is a 2 kg
+    box (0.1 m cube, centre 5 cm out along the tool's z axis) at the tool frame (default
+    :meth:`Robot.end_effector_frame`, ``tool0``). Other keyword arguments go to
+    :func:`run_comparison` (gains, rates, ``controllers``).
+    """
+    nominal = load_robot("ur5")
+    frame = frame or nominal.end_effector_frame()
+    payload = Payload.box(payload_mass, (0.1, 0.1, 0.1), frame, com=(0.0, 0.0, 0.05))
+    pick_up_at = duration / 3.0 if pick_up_at is None else pick_up_at
+    reference = _ur5_reference(duration, pick_up_at)
     plant = Plant(nominal, events=payload_events(nominal, payload, pick_up_at=pick_up_at))
     return run_comparison(
         "ur5_pick_and_place",
@@ -405,25 +420,20 @@ def panda_fourier(
 
 
 # -------------------------------------------------------------------------- Kinova
-def kinova_pick_and_drop(
-    duration: float = 6.0,
-    out: str | os.PathLike | None = None,
-    *,
-    payload_mass: float = 0.8,
-    pick_up_at: float = 1.5,
-    drop_at: float = 4.0,
-    **kwargs,
-) -> ExampleResult:
-    """Kinova Jaco 2 (6 DoF, three continuous joints: ``nq = 9``, ``nv = 6``).
+def _kinova_times(
+    duration: float, pick_up_at: float | None, drop_at: float | None
+) -> tuple[float, float]:
+    """The Kinova example's event times: by default at 1/4 and 2/3 of the run (1.5 s, 4 s)."""
+    pick_up_at = duration / 4.0 if pick_up_at is None else pick_up_at
+    drop_at = duration * 2.0 / 3.0 if drop_at is None else drop_at
+    return pick_up_at, drop_at
 
-    An unknown ``payload_mass`` payload is picked up at ``pick_up_at`` at the end-effector
-    frame ``j2s6s200_end_effector`` and dropped at ``drop_at``, while the arm follows slow
-    minimum-jerk via points (the URDF allows 0.63–0.84 rad/s). It exercises the manifold
-    (``nq ≠ nv``) path of the simulator and controllers and both payload events.
-    """
-    nominal = load_robot("kinova")
-    frame = "j2s6s200_end_effector"
-    payload = Payload.sphere(payload_mass, 0.04, frame, com=(0.0, 0.0, 0.03))
+
+def _kinova_reference(
+    duration: float, pick_up_at: float | None = None, drop_at: float | None = None
+) -> MinimumJerk:
+    """The Kinova example's slow via points (times scaled with ``duration``)."""
+    pick_up_at, drop_at = _kinova_times(duration, pick_up_at, drop_at)
     home = np.array([0.0, 2.9, 1.3, -2.07, 1.4, 0.0])
     w1 = home + 0.6 * np.array([0.5, 0.4, 0.5, 0.4, -0.3, 0.4])
     w2 = home + 0.6 * np.array([-0.3, 0.2, 0.7, -0.3, 0.3, -0.2])
@@ -431,7 +441,33 @@ def kinova_pick_and_drop(
     times = np.array([0.0, pick_up_at, 0.5 * (pick_up_at + drop_at), drop_at, duration])
     if not np.all(np.diff(times) > 0):
         times = np.linspace(0.0, duration, 5)
-    reference = MinimumJerk(np.vstack([home, w1, w2, w3, home]), times)
+    return MinimumJerk(np.vstack([home, w1, w2, w3, home]), times)
+
+
+def kinova_pick_and_drop(
+    duration: float = 6.0,
+    out: str | os.PathLike | None = None,
+    *,
+    payload_mass: float = 0.8,
+    pick_up_at: float | None = None,
+    drop_at: float | None = None,
+    **kwargs,
+) -> ExampleResult:
+    """Kinova Jaco 2 (6 DoF, three continuous joints: ``nq = 9``, ``nv = 6``).
+
+    An unknown ``payload_mass`` payload is picked up at ``pick_up_at`` (default
+    ``duration / 4``: 1.5 s of the 6 s) at the end-effector frame ``j2s6s200_end_effector``
+    and dropped at ``drop_at`` (default ``2 duration / 3``: 4 s), while the arm follows slow
+    minimum-jerk via points (the URDF allows 0.63–0.84 rad/s; their times scale with
+    ``duration``, so a run shorter than :func:`shortest_duration` leaves those limits). It
+    exercises the manifold (``nq ≠ nv``) path of the simulator and controllers and both
+    payload events.
+    """
+    nominal = load_robot("kinova")
+    frame = "j2s6s200_end_effector"
+    payload = Payload.sphere(payload_mass, 0.04, frame, com=(0.0, 0.0, 0.03))
+    pick_up_at, drop_at = _kinova_times(duration, pick_up_at, drop_at)
+    reference = _kinova_reference(duration, pick_up_at, drop_at)
     events = payload_events(nominal, payload, pick_up_at=pick_up_at, drop_at=drop_at)
     return run_comparison(
         "kinova_pick_and_drop",
@@ -453,6 +489,54 @@ EXAMPLES: dict[str, Callable[..., ExampleResult]] = {
     "panda_fourier": panda_fourier,
     "kinova_pick_and_drop": kinova_pick_and_drop,
 }
+
+
+#: The examples whose reference depends on the duration: robot -> ``duration -> Reference``.
+_SCALED_REFERENCES: dict[str, tuple[Callable[[], Robot], Callable[[float], Reference]]] = {
+    "ur5_pick_and_place": (lambda: load_robot("ur5"), _ur5_reference),
+    "kinova_pick_and_drop": (lambda: load_robot("kinova"), _kinova_reference),
+}
+
+
+@functools.cache
+def shortest_duration(name: str, *, tolerance: float = 0.01, longest: float = 600.0) -> float:
+    """The shortest ``duration`` [s] for which example ``name``'s reference keeps the limits.
+
+    The UR5 and Kinova references scale all their times with the duration, so their
+    velocities grow as ``1/duration`` and their accelerations as ``1/duration²``: below some
+    duration they leave the nominal robot's limits (:func:`~rasmc.trajectories.check_limits`).
+    This finds it by bisection, to within ``tolerance`` seconds (rounded up); the answer is
+    cached. The Panda's Fourier reference does not depend on the duration: 0 is returned.
+
+    Raises:
+        ConfigurationError: ``name`` is not an example, or even ``longest`` seconds break
+            a limit.
+    """
+    if name not in EXAMPLES:
+        raise ConfigurationError(f"unknown example {name!r}; the examples are {list(EXAMPLES)}")
+    if name not in _SCALED_REFERENCES:
+        return 0.0
+    make_robot, make_reference = _SCALED_REFERENCES[name]
+    robot = make_robot()
+
+    def within(duration: float) -> bool:
+        try:
+            check_limits(make_reference(duration), robot)
+        except TrajectoryLimitError:
+            return False
+        return True
+
+    lo, hi = 0.0, 6.0
+    while not within(hi):
+        lo, hi = hi, 2.0 * hi
+        if hi > longest:
+            raise ConfigurationError(
+                f"example {name!r} leaves the limits of {robot.name!r} even over {longest:g} s."
+            )
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if within(mid) else (mid, hi)
+    return round(float(np.ceil(hi / tolerance) * tolerance), 9)
 
 
 def main(argv: list[str] | None = None) -> int:

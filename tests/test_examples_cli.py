@@ -1,0 +1,143 @@
+"""`rasmc examples` names: its --help, its errors, its shorter runs; the CLI's own words."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rasmc import cli, load_robot
+from rasmc.cli import main
+from rasmc.examples import (
+    EXAMPLES,
+    _kinova_reference,
+    _ur5_reference,
+    shortest_duration,
+)
+from rasmc.exceptions import ConfigurationError, TrajectoryLimitError
+from rasmc.trajectories import check_limits
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "rasmc"
+SCALED = {
+    "ur5_pick_and_place": ("ur5", _ur5_reference),
+    "kinova_pick_and_drop": ("kinova", _kinova_reference),
+}
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_help_lists_every_example(capsys):
+    assert list(cli.EXAMPLE_NAMES) == list(EXAMPLES)
+    code, out, _ = run(capsys, "examples", "--help")
+    assert code == 0
+    flat = " ".join(out.split())
+    for name in EXAMPLES:
+        assert name in flat
+
+
+def test_default_references_keep_their_six_second_timing():
+    # Written out from the examples' documented via-point times at 6 s (pick-up at 2 s for
+    # the UR5; pick-up 1.5 s and drop 4 s for the Kinova), not computed by the code.
+    ur5 = _ur5_reference(6.0)
+    assert ur5.times.tolist() == pytest.approx([0.0, 2.0, 2.0 + 0.3 * 4, 2.0 + 0.65 * 4, 6.0])
+    kinova = _kinova_reference(6.0)
+    assert kinova.times.tolist() == pytest.approx([0.0, 1.5, 2.75, 4.0, 6.0])
+    # A shorter run compresses the whole reference in time: same postures, sooner.
+    half = _ur5_reference(3.0)
+    assert half.times.tolist() == pytest.approx(0.5 * ur5.times)
+    np.testing.assert_allclose(half.sample(1.0).q, ur5.sample(2.0).q, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(SCALED))
+def test_shortest_duration_matches_the_velocity_scaling(name):
+    robot_name, make = SCALED[name]
+    robot = load_robot(robot_name)
+    # Independent reference: time scaling by T/6 multiplies velocities by 6/T, so the
+    # shortest T is 6 s times the largest |v_i| / v_max,i of the 6 s reference.
+    t = np.linspace(0.0, 6.0, 60_001)
+    v = make(6.0).sample(t).v
+    expected = 6.0 * float(np.max(np.abs(v) / robot.velocity_limit))
+    shortest = shortest_duration(name)
+    assert shortest == pytest.approx(expected, abs=0.03)
+    check_limits(make(shortest), robot)  # within the limits at the stated duration
+    with pytest.raises(TrajectoryLimitError, match="velocity"):
+        check_limits(make(shortest - 0.05), robot)
+
+
+def test_shortest_duration_of_a_fixed_reference_and_of_no_example():
+    assert shortest_duration("panda_fourier") == 0.0
+    with pytest.raises(ConfigurationError, match="unknown example 'ur6'.*ur5_pick_and_place"):
+        shortest_duration("ur6")
+
+
+def test_too_short_a_run_names_the_example_and_the_shortest_duration(capsys, tmp_path):
+    code, out, err = run(
+        capsys, "examples", "kinova_pick_and_drop", "--duration", "2", "-o", str(tmp_path)
+    )
+    assert code == 2 and "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("rasmc: error: ")
+    assert "example 'kinova_pick_and_drop'" in err and "velocity limit" in err
+    shortest = shortest_duration("kinova_pick_and_drop")
+    assert f"--duration {shortest:g}" in err
+    assert not (tmp_path / "kinova_pick_and_drop" / "metrics.json").exists()
+
+
+def test_other_errors_name_the_example(capsys, tmp_path, monkeypatch):
+    def broken(**kwargs):
+        raise ConfigurationError("gamma must be positive; got -1.")
+
+    monkeypatch.setitem(EXAMPLES, "panda_fourier", broken)
+    code, _, err = run(capsys, "examples", "panda_fourier", "-o", str(tmp_path))
+    assert code == 2
+    assert err.strip() == "rasmc: error: example 'panda_fourier': gamma must be positive; got -1."
+
+
+# ------------------------------------------------------------------ CLI words
+FLOATING_URDF = """<robot name="drone_arm">
+  <link name="world"/>
+  <link name="body"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="arm"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="free" type="floating"><parent link="world"/><child link="body"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="body"/><child link="arm"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+</robot>"""
+
+
+def test_floating_base_advice_names_the_cli_flag(capsys, tmp_path):
+    path = tmp_path / "drone_arm.urdf"
+    path.write_text(FLOATING_URDF)
+    code, _, err = run(capsys, "inspect", str(path))
+    assert code == 2
+    assert "floating base" in err
+    assert "pass --fix-base" in err and "fix_base=True" not in err
+    code, out, _ = run(capsys, "inspect", str(path), "--fix-base", "--no-base")
+    assert code == 0 and "shoulder" in out  # the advice works
+
+
+def test_missing_urdf_advice_names_no_python_call(capsys):
+    code, _, err = run(capsys, "inspect", "no/such/arm.urdf")
+    assert code == 2
+    assert "URDF file not found" in err and "rasmc robots" in err
+    assert "from_example_robot_data" not in err
+
+
+def test_hints_are_per_command_and_follow_the_library_messages(monkeypatch):
+    monkeypatch.setattr(cli, "_command", "run")
+    text = cli._cli_words("floating base; pass fix_base=True to lock it.")
+    assert "--set robot.fix_base=true" in text and "fix_base=True" not in text
+    monkeypatch.setattr(cli, "_command", "viz")
+    text = cli._cli_words("No browser opened; or write an HTML file with export_html().")
+    assert text == "No browser opened; or write an HTML file with --html FILE."
+    # Every API phrase the CLI rewrites is still in a library message (else it is stale).
+    source = " ".join(" ".join(p.read_text().split()) for p in SRC.rglob("*.py"))
+    source = source.replace('" "', "")  # implicit string concatenation across lines
+    for api, _ in cli._CLI_HINTS:
+        assert api in source, api
