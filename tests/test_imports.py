@@ -178,3 +178,22 @@ def test_every_module_is_in_the_graph():
 def test_no_import_cycle_in_src(module_level_only):
     cycle = find_cycle(import_graph(module_level_only))
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+def test_top_level_exports():
+    import rasmc
+    from rasmc import payload, trajectories, viz
+
+    for name in rasmc.__all__:
+        assert hasattr(rasmc, name), name
+    assert rasmc.Payload is payload.Payload and rasmc.attach_payload is payload.attach_payload
+    for name in ("Constant", "FourierSeries", "MinimumJerk", "Quintic", "Reference", "Sinusoid"):
+        assert getattr(rasmc, name) is getattr(trajectories, name)
+        assert issubclass(getattr(rasmc, name), trajectories.Reference)
+    assert rasmc.check_limits is trajectories.check_limits
+    # rasmc.viz keeps the names it had as one module.
+    for name in viz.__all__:
+        assert hasattr(viz, name), name
+    assert {"Viewer", "export_html", "inline_html", "replay", "HOST", "DEFAULT_FPS"} <= set(
+        viz.__all__
+    )
