@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -141,3 +142,12 @@ def test_hints_are_per_command_and_follow_the_library_messages(monkeypatch):
     source = source.replace('" "', "")  # implicit string concatenation across lines
     for api, _ in cli._CLI_HINTS:
         assert api in source, api
+
+
+def test_readme_states_the_shortest_durations():
+    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    match = re.search(r"velocity limits \(about ([0-9.]+) s and ([0-9.]+) s\)", readme)
+    assert match, "the README's sentence on the shortest --duration is gone"
+    ur5, kinova = (float(x) for x in match.groups())
+    assert ur5 == pytest.approx(shortest_duration("ur5_pick_and_place"), abs=0.05)
+    assert kinova == pytest.approx(shortest_duration("kinova_pick_and_drop"), abs=0.05)
