@@ -78,15 +78,15 @@ def test_shortest_duration_of_a_fixed_reference_and_of_no_example():
 
 def test_too_short_a_run_names_the_example_and_the_shortest_duration(capsys, tmp_path):
     code, out, err = run(
-        capsys, "examples", "kinova_pick_and_drop", "--duration", "2", "-o", str(tmp_path)
+        capsys, "examples", "ur5_pick_and_place", "--duration", "2", "-o", str(tmp_path)
     )
     assert code == 2 and "Traceback" not in err
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("rasmc: error: ")
-    assert "example 'kinova_pick_and_drop'" in err and "velocity limit" in err
-    shortest = shortest_duration("kinova_pick_and_drop")
+    assert "example 'ur5_pick_and_place'" in err and "velocity limit" in err
+    shortest = shortest_duration("ur5_pick_and_place")
     assert f"--duration {shortest:g}" in err
-    assert not (tmp_path / "kinova_pick_and_drop" / "metrics.json").exists()
+    assert not (tmp_path / "ur5_pick_and_place" / "metrics.json").exists()
 
 
 def test_other_errors_name_the_example(capsys, tmp_path, monkeypatch):
