@@ -11,13 +11,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rasmc.exceptions import RasmcError, ScenarioError
-from rasmc.scenario.load import Scenario, _thaw
-from rasmc.scenario.schema import show
+from rasmc.scenario.schema import _thaw, show
+
+if TYPE_CHECKING:
+    from rasmc.scenario.load import Scenario
 
 __all__ = ["ScenarioObjects", "build"]
 

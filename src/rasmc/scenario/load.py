@@ -10,13 +10,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 import tomli_w
 
 from rasmc.exceptions import ScenarioError
-from rasmc.scenario.schema import show, validate
+from rasmc.scenario.schema import _freeze, _thaw, show, validate
 
 if sys.version_info >= (3, 11):  # pragma: no cover - depends on the interpreter
     import tomllib
@@ -135,18 +134,6 @@ def _set_path(data: dict, dotted: str, value: Any) -> None:
             where = ".".join(keys[: depth + 1])
             raise ScenarioError(where, f"must be a table to set {dotted}, got {show(node)}")
     node[keys[-1]] = value
-
-
-def _freeze(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return MappingProxyType({k: _freeze(v) for k, v in obj.items()})
-    return tuple(_freeze(v) for v in obj) if isinstance(obj, (list, tuple)) else obj
-
-
-def _thaw(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {k: _thaw(v) for k, v in obj.items()}
-    return [_thaw(v) for v in obj] if isinstance(obj, (list, tuple)) else obj
 
 
 def _compact(text: str) -> str:

@@ -14,6 +14,7 @@ import functools
 import math
 import operator
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
@@ -48,6 +49,18 @@ def show(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     return repr(value) if isinstance(value, str) else str(value)
+
+
+def _freeze(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return MappingProxyType({k: _freeze(v) for k, v in obj.items()})
+    return tuple(_freeze(v) for v in obj) if isinstance(obj, (list, tuple)) else obj
+
+
+def _thaw(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {k: _thaw(v) for k, v in obj.items()}
+    return [_thaw(v) for v in obj] if isinstance(obj, (list, tuple)) else obj
 
 
 def _err(msg: str, at: str = "") -> PydanticCustomError:
