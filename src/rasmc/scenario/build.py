@@ -276,17 +276,9 @@ def _theta_E0(robot, partition, c: Mapping) -> np.ndarray:
     th = c.get("theta_hat_E0", "nominal")
     if th == "nominal" or isinstance(th, Mapping):
         nominal = dict(zip(est, partition.true_values(robot, check=False)[0].tolist(), strict=True))
-        th = nominal if th == "nominal" else {**nominal, **_check_names(th, est)}
+        th = nominal if th == "nominal" else {**nominal, **th}  # unknown names: refused below
     path = "controller.theta_hat_E0"
     return np.asarray(_per_name(path, th, est, "number", "an estimated", '"nominal" or '))
-
-
-def _check_names(th: Mapping, est: list[str]) -> dict:
-    unknown = [k for k in th if k not in est]
-    if unknown:
-        msg = f"is not an estimated parameter; the estimated ones are: {', '.join(est)}"
-        raise ScenarioError(f"controller.theta_hat_E0.{unknown[0]}", msg)
-    return dict(th)
 
 
 def _controller(sc: Scenario, robot, partition):
@@ -306,13 +298,11 @@ def _controller(sc: Scenario, robot, partition):
         return ctl.ComputedTorque.from_parameters(par, full, kp=kp, kd=kd)
     L = partition.n_estimated
     gamma = _thaw(c["gamma"])
-    if isinstance(gamma, list) and isinstance(gamma[0], list) and len(gamma) != L:
-        rule = f"a positive number, a list of {L} positive numbers or a {L}×{L} symmetric"
-        raise ScenarioError(
-            "controller.gamma", f"must be {rule} positive definite matrix, got {show(gamma)}"
-        )
-    if isinstance(gamma, list) and not isinstance(gamma[0], list) and len(gamma) != L:
+    if isinstance(gamma, list) and len(gamma) != L:
         rule = f"a positive number or a list of {L} positive numbers"
+        if isinstance(gamma[0], list):
+            rule = f"a positive number, a list of {L} positive numbers or a {L}×{L} symmetric"
+            rule += " positive definite matrix"
         raise ScenarioError("controller.gamma", f"must be {rule}, got {show(gamma)}")
     cb = c.get("coriolis_bound") or {"type": "nominal"}
     if cb["type"] == "nominal":
