@@ -449,7 +449,7 @@ def _cmd_examples(args: argparse.Namespace) -> int:
             return EXIT_USAGE
         finally:
             progress.close()
-        _say(args, result.summary())
+        _say_table(args, result)
         _say(args, f"Wrote {out}\n")
     return EXIT_OK
 

@@ -94,27 +94,38 @@ class ExampleResult:
         """Largest per-joint RMS error [rad] of one controller."""
         return float(max(self.metrics[controller][window]["rms_error"]))
 
-    def summary(self) -> str:
-        """A small text table: errors and wall time of each controller."""
-        lines = [
+    def table_rows(self) -> tuple[str, list[str], list[list], list[str]]:
+        """Title, header, rows (one per controller) and notes of :meth:`summary`."""
+        title = (
             f"{self.name}: {self.settings.get('robot', '')}, "
-            f"{self.settings.get('duration', 0):g} s simulated",
-            f"{'controller':<17}{'max|e| [rad]':>13}{'max rms e':>11}{'after event':>12}"
-            f"{'max|tau|':>10}{'wall s / sim s':>16}",
+            f"{self.settings.get('duration', 0):g} s simulated"
+        )
+        header = ["controller", "max|e| [rad]", "max rms e", "after event", "max|tau|"]
+        rows = [
+            [
+                c,
+                self.max_error(c),
+                self.rms_error(c),
+                self.max_error(c, "after_event"),
+                max(m["all"]["max_abs_torque"]),
+                f"{m['wall_time_per_sim_s']:.3f}",
+            ]
+            for c, m in self.metrics.items()
         ]
-        for c, m in self.metrics.items():
-            lines.append(
-                f"{c:<17}{self.max_error(c):>13.4g}{self.rms_error(c):>11.4g}"
-                f"{self.max_error(c, 'after_event'):>12.4g}"
-                f"{max(m['all']['max_abs_torque']):>10.4g}{m['wall_time_per_sim_s']:>16.3f}"
-            )
-        r = self.metrics.get("rasmc", {})
+        r, notes = self.metrics.get("rasmc", {}), []
         if "reaching_time" in r:
-            lines.append(
+            notes.append(
                 f"rasmc: |s_i| <= 1.05 phi_i from t = {r['reaching_time']:.3g} s on; "
                 f"max |s_i|/phi_i after the event + settle: {r['max_s_over_phi_after']:.3g}"
             )
-        return "\n".join(lines)
+        return title, [*header, "wall s / sim s"], rows, notes
+
+    def summary(self) -> str:
+        """A small text table: errors and wall time of each controller."""
+        from rasmc._console import render_table
+
+        title, header, rows, notes = self.table_rows()
+        return "\n".join([title, render_table(None, header, rows), *notes])
 
     def to_dict(self) -> dict:
         """The metrics and settings (JSON-serialisable)."""
