@@ -33,6 +33,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from rasmc.exceptions import ScenarioError
+from rasmc.simulation import INTEGRATORS
 
 __all__ = ["ScenarioModel", "json_schema", "show", "validate"]
 
@@ -437,7 +438,7 @@ class Simulation(Table):
     duration: Pos = Field(6.0, description="[s]")
     control_period: Pos = Field(1e-3, description="[s]")
     substeps: Int1 = Field(10, description="plant steps per control period")
-    integrator: _choice("rk4", "euler", "semi_implicit_euler") = "rk4"
+    integrator: _choice(*INTEGRATORS) = "rk4"
     q0: List | None = Field(None, description="joint coordinates [rad]")
     q0_deg: List | None = Field(None, description="joint coordinates [deg]")
     v0: List | None = Field(None, description="[rad/s]; default: the reference at t = 0")
