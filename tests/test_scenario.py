@@ -568,6 +568,10 @@ def test_cli_schema_validates_every_preset_and_resolved_file(capsys):
         assert not errors, (name, [e.message for e in errors])
         resolved = tomllib.loads(load_scenario(name).to_toml())
         assert not list(validator.iter_errors(resolved)), name
+    # a table that leaves out its type is the default kind, and only that one
+    child = {"extends": "paper_example1", "controller": {"theta_hat_E0": "nominal"}}
+    assert not list(validator.iter_errors(child))
+    load_scenario(child)
 
 
 def test_cli_schema_refuses_what_load_scenario_refuses(capsys):
@@ -583,6 +587,7 @@ def test_cli_schema_refuses_what_load_scenario_refuses(capsys):
         with_("simulation.integrator", "rk45"),
         with_("reference.kind", "spline"),
         with_("plant.disturbance", [{"type": "viscous"}]),
+        with_("plant.disturbance", [{"amplitude": 1.0, "omega": 1.0}]),  # no type
         with_("robot.fix_base", "yes"),
     ]
     for data in bad:

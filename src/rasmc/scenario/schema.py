@@ -13,6 +13,7 @@ import difflib
 import functools
 import math
 import operator
+import typing
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Annotated, Any, ClassVar, Literal
@@ -171,7 +172,8 @@ def _union(key: str, default: str | None, *models: type[Table]) -> Any:
             return f"={key}={getattr(v, key, None) or ''}"
         return f"={key}={v.get(key, default or '')}" if isinstance(v, Mapping) else None
 
-    members = [Annotated[m, Tag(f"={key}={m.model_fields[key].default or ''}")] for m in models]
+    tags = [typing.get_args(m.model_fields[key].annotation)[0] or "" for m in models]
+    members = [Annotated[m, Tag(f"={key}={t}")] for m, t in zip(models, tags, strict=True)]
     return Annotated[functools.reduce(operator.or_, members), Discriminator(tag)]
 
 
@@ -239,7 +241,7 @@ def _kinds(key: str, what: str, **kinds: dict[str, Any]) -> Any:
             for k, v in fields.items()
         }
         name = f"{what.split()[1]}_{kind}"
-        model = create_model(name, __base__=Table, **{key: (Literal[kind], kind)}, **spec)
+        model = create_model(name, __base__=Table, **{key: (Literal[kind], ...)}, **spec)
         model.where = f"{what} \1"
         models.append(model)
     return _union(key, None, *models)
@@ -373,7 +375,7 @@ class ComputedTorque(Table):
     """Computed torque on the nominal model or on the adaptive controller's estimates."""
 
     where: ClassVar[str] = "[controller] of type \1"
-    type: Literal["computed_torque"] = "computed_torque"
+    type: Literal["computed_torque"]
     kp: PosVec = Field(9.0, description="[1/s²]")
     kd: PosVec = Field(6.0, description="[1/s]")
     include_friction: Bool = True
@@ -413,11 +415,11 @@ class _Helper(Table):
 
 
 class DefaultHelper(_Helper):
-    helper: Literal["default"] = "default"
+    helper: Literal["default"]
 
 
 class EstimateLinks(_Helper):
-    helper: Literal["estimate_links"] = "estimate_links"
+    helper: Literal["estimate_links"]
     links: Annotated[
         list[Annotated[str, Field(min_length=1)] | int],
         BeforeValidator(lambda v: [v] if isinstance(v, (str, int)) else v),
