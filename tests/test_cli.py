@@ -347,7 +347,9 @@ def test_examples_command_runs_and_writes(capsys, tmp_path):
     assert "computed_torque" in out and "rasmc" in out
     # One progress bar per controller's run, each under the example's name.
     assert "panda_fourier: rasmc" in err and "panda_fourier: computed_torque" in err
-    assert all("100.0%" in bar for bar in err.split("panda_fourier: ")[1:])
+    for key in ("rasmc", "computed_torque"):  # piped: plain lines, the last one at 100 %
+        lines = [line for line in err.splitlines() if line.startswith(f"panda_fourier: {key} ")]
+        assert lines and "100.0%" in lines[-1], err
     folder = tmp_path / "panda_fourier"
     for name in (
         "metrics.json",

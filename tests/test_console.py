@@ -41,3 +41,15 @@ def test_progress_bar_clamps_and_closes_once():
     bar.close()
     bar.close()
     assert stream.getvalue().count("t = 4.00/4.00 s") == 1
+
+
+def test_piped_progress_prints_a_line_every_tenth_then_the_end():
+    stream = io.StringIO()
+    bar = _console.ProgressBar(2.0, stream=stream, description="run")
+    for i in range(201):
+        bar(i / 200)
+    bar.close()
+    lines = stream.getvalue().splitlines()
+    shown = [float(line.split("%")[0].split()[-1]) for line in lines]
+    assert shown == [10.0 * k for k in range(11)]  # 0, 10, ..., 100 %, each once
+    assert all(line.startswith("run ") and "ETA" in line for line in lines)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import sys
+import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -88,42 +89,70 @@ class ProgressBar:
 
     Call it with the fraction done (0..1), as :func:`rasmc.simulation.simulate`'s
     ``progress`` callback does; :meth:`close` ends it. On a terminal it redraws in place;
-    when piped it prints one line at the end.
+    on a pipe or a file it prints a plain line at every ``step`` of the run (10 %) and at
+    the end, so that logs show the run advancing.
 
     Args:
         duration: Simulated length of the run [s] (shown as ``t = x/duration s``).
         stream: Where to draw (default ``sys.stderr``).
         description: Text before the bar.
+        step: Fraction of the run between two plain lines (not on a terminal).
     """
 
     def __init__(
-        self, duration: float, stream: TextIO | None = None, description: str = "simulating"
+        self,
+        duration: float,
+        stream: TextIO | None = None,
+        description: str = "simulating",
+        step: float = 0.1,
     ) -> None:
         from rich import progress as rp
 
-        self.duration = float(duration)
-        self._progress = rp.Progress(
-            rp.TextColumn("{task.description}"),
-            rp.BarColumn(),
-            rp.TextColumn("{task.percentage:5.1f}%  t = {task.fields[t]:.2f}/{task.total:.2f} s"),
-            rp.TextColumn("elapsed"),
-            rp.TimeElapsedColumn(),
-            rp.TextColumn("ETA"),
-            rp.TimeRemainingColumn(),
-            console=console(stream if stream is not None else sys.stderr),
-            transient=False,
-        )
-        self._task = self._progress.add_task(description, total=self.duration, t=0.0)
-        self._progress.start()
-        self._open = True
+        self.duration, self.description, self.step = float(duration), description, step
+        self._console = console(stream if stream is not None else sys.stderr)
+        self._start, self._fraction, self._next, self._open = time.perf_counter(), 0.0, 0.0, True
+        self._progress = None
+        if self._console.is_terminal:
+            self._progress = rp.Progress(
+                rp.TextColumn("{task.description}"),
+                rp.BarColumn(),
+                rp.TextColumn(
+                    "{task.percentage:5.1f}%  t = {task.fields[t]:.2f}/{task.total:.2f} s"
+                ),
+                rp.TextColumn("elapsed"),
+                rp.TimeElapsedColumn(),
+                rp.TextColumn("ETA"),
+                rp.TimeRemainingColumn(),
+                console=self._console,
+            )
+            self._task = self._progress.add_task(description, total=self.duration, t=0.0)
+            self._progress.start()
 
     def __call__(self, fraction: float, description: str | None = None) -> None:
-        t = min(max(float(fraction), 0.0), 1.0) * self.duration
-        extra = {} if description is None else {"description": description}
-        self._progress.update(self._task, completed=t, t=t, **extra)
+        self._fraction = min(max(float(fraction), 0.0), 1.0)
+        self.description = description or self.description
+        t = self._fraction * self.duration
+        if self._progress is not None:
+            self._progress.update(self._task, completed=t, t=t, description=self.description)
+        elif self._fraction + 1e-9 >= self._next * self.step and self._fraction < 1.0:
+            self._line()
+            while self._next * self.step <= self._fraction + 1e-9:
+                self._next += 1  # the index of the next step to print
+
+    def _line(self) -> None:
+        elapsed = time.perf_counter() - self._start
+        f = self._fraction
+        eta = f"{elapsed * (1 - f) / f:.1f} s" if f > 0 else "?"
+        self._console.print(
+            f"{self.description}  {100 * f:5.1f}%  t = {f * self.duration:.2f}/"
+            f"{self.duration:.2f} s  elapsed {elapsed:.1f} s  ETA {eta}"
+        )
 
     def close(self) -> None:
-        """Stop drawing (the last state stays on screen)."""
+        """Stop drawing (the last state stays on screen, or is printed once when piped)."""
         if self._open:
-            self._progress.stop()
+            if self._progress is not None:
+                self._progress.stop()
+            else:
+                self._line()
             self._open = False
