@@ -110,7 +110,7 @@ def test_root_element_not_robot():
 
 
 def test_invalid_robot_description():
-    with pytest.raises(MalformedURDFError, match="Pinocchio could not build a model.*'broken'"):
+    with pytest.raises(MalformedURDFError, match="'broken'.*child link 'missing'.*does not define"):
         Robot.from_urdf(BROKEN_TREE_URDF)
 
 

@@ -157,3 +157,23 @@ class ResultFormatError(RasmcError, ValueError):
 
 class VisualizationError(RasmcError, RuntimeError):
     """The viewer could not be started or fed."""
+
+
+# ------------------------------------------------------------------- hardening
+class InertialError(RobotLoadError):
+    """A link's inertial is physically impossible (negative mass, non-PSD inertia, ...)."""
+
+
+class MeshPathError(RobotLoadError):
+    """A mesh path leaves the URDF's folder and package roots (and was not allowed)."""
+
+
+class ModelTooLargeError(RobotLoadError):
+    """The model has more degrees of freedom than the loader's bound."""
+
+
+class OutputExistsError(ResultFormatError, FileExistsError):
+    """The output folder exists and is not empty, and overwriting was not asked for."""
+
+    def __str__(self) -> str:  # FileExistsError would otherwise format errno/strerror
+        return self.args[0]

@@ -18,6 +18,7 @@ is ``rnea`` and ``forward_dynamics`` is ``aba``. Both include the URDF/SRDF arma
 from __future__ import annotations
 
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,6 +37,14 @@ from rasmc.exceptions import (
     UnknownJointError,
     UnknownRobotError,
     URDFNotFoundError,
+)
+from rasmc.urdf_checks import (
+    DEFAULT_MAX_DOF,
+    MissingMeshWarning,
+    capture_stderr,
+    check_urdf,
+    resolve_meshes,
+    urdfdom_diagnosis,
 )
 
 __all__ = ["Robot", "example_robot_names"]
@@ -123,6 +132,9 @@ class Robot:
         q_locked: np.ndarray | None = None,
         fix_base: bool = False,
         name: str | None = None,
+        check_inertials: bool = True,
+        allow_paths: Sequence[str | os.PathLike] = (),
+        max_dof: int | None = DEFAULT_MAX_DOF,
     ) -> Robot:
         """Load a robot from a URDF file path or a URDF XML string.
 
@@ -136,10 +148,19 @@ class Robot:
                 joints are held. Default: the neutral configuration.
             fix_base: Accept a URDF whose root is a floating joint by locking it.
             name: Name of the robot. Default: the URDF's ``<robot name>``.
+            check_inertials: Refuse physically impossible inertials (see
+                :func:`rasmc.urdf_checks.check_inertial`). ``False`` skips that check.
+            allow_paths: Folders, besides the URDF's folder and the package roots of its
+                ``package://`` URIs, from which mesh files may be read.
+            max_dof: Refuse a model with more degrees of freedom (``None``: no bound).
 
         Raises:
             URDFNotFoundError: ``source`` is a path that does not exist.
-            MalformedURDFError: the text is not well-formed URDF.
+            MalformedURDFError: the text is not well-formed URDF; the message names the
+                link or joint at fault (or quotes urdfdom's own diagnosis).
+            InertialError: a link's inertial is physically impossible.
+            MeshPathError: a mesh path leaves the allowed folders.
+            ModelTooLargeError: the model has more than ``max_dof`` degrees of freedom.
             NoMovableJointError: the URDF has no revolute, continuous or prismatic joint.
             FloatingBaseError: the root is floating and ``fix_base`` is false.
         """
@@ -157,25 +178,27 @@ class Robot:
         if package_dirs is None:
             package_dirs = _default_package_dirs(path)
         package_dirs = tuple(str(p) for p in package_dirs)
-        try:
-            model = pin.buildModelFromXML(xml)
-        except Exception as exc:  # pinocchio raises ValueError/RuntimeError with urdfdom text
+        where = f"URDF {path!r}" if path else f"the URDF of {robot_name!r}"
+        try:  # rasmc.urdf_checks: name the faulty link/joint before urdfdom's generic error
+            check_urdf(root, check_inertials=check_inertials, max_dof=max_dof)
+        except RobotLoadError as exc:
+            raise type(exc)(f"{where}: {exc}") from None
+        model, stderr, exc = capture_stderr(lambda: pin.buildModelFromXML(xml))
+        if exc is not None:  # pinocchio raises ValueError/RuntimeError; urdfdom says why
+            diagnosis = urdfdom_diagnosis(stderr)
             raise MalformedURDFError(
-                f"Pinocchio could not build a model from the URDF of {robot_name!r}: {exc}. "
-                "Check that every joint names existing parent and child links, that each "
+                f"Pinocchio could not build a model from {where}: {exc}"
+                + (f" urdfdom: {diagnosis}." if diagnosis else "")
+                + " Check that every joint names existing parent and child links, that each "
                 "<inertial> has <mass> and <inertia>, and that there is a single root link."
             ) from exc
-        visual_model = collision_model = None
         try:
-            visual_model = pin.buildGeomFromUrdfString(
-                model, xml, pin.GeometryType.VISUAL, package_dirs=list(package_dirs)
+            geom_xml, _ = resolve_meshes(
+                root, None if path is None else Path(path).parent, package_dirs, allow_paths
             )
-            collision_model = pin.buildGeomFromUrdfString(
-                model, xml, pin.GeometryType.COLLISION, package_dirs=list(package_dirs)
-            )
-        except Exception:  # missing meshes: dynamics still work, the 3D view will be empty
-            visual_model = visual_model or pin.GeometryModel()
-            collision_model = collision_model or pin.GeometryModel()
+        except RobotLoadError as exc:
+            raise type(exc)(f"{where}: {exc}") from None
+        visual_model, collision_model = _build_geometry(model, geom_xml, package_dirs)
         src = _Source(
             "file" if path else "xml",
             robot_name,
@@ -599,6 +622,41 @@ def _read_urdf(source) -> tuple[str, str | None]:
             f"A URDF source must be a path or an XML string, not {type(source).__name__}."
         )
     return source, None
+
+
+def _build_geometry(model: pin.Model, xml: str, package_dirs: Sequence[str]):
+    """Visual and collision models; if a mesh cannot be read, keep the primitive shapes."""
+    out = []
+    for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
+        geom, stderr, exc = capture_stderr(
+            lambda kind=kind: pin.buildGeomFromUrdfString(
+                model, xml, kind, package_dirs=list(package_dirs)
+            )
+        )
+        if exc is not None:  # an unreadable mesh file: drop the meshes, keep boxes etc.
+            root = ET.fromstring(xml)
+            dropped = []
+            for link in root.findall("link"):
+                for el in link.findall("visual") + link.findall("collision"):
+                    mesh = el.find("geometry/mesh")
+                    if mesh is not None:
+                        dropped.append(mesh.get("filename", ""))
+                        link.remove(el)
+            warnings.warn(
+                f"Pinocchio could not read the meshes ({type(exc).__name__}: {exc} "
+                f"{urdfdom_diagnosis(stderr)}); the meshes {dropped[:5]} are left out and the "
+                "other shapes kept.",
+                MissingMeshWarning,
+                stacklevel=3,
+            )
+            try:
+                geom = pin.buildGeomFromUrdfString(
+                    model, ET.tostring(root, encoding="unicode"), kind, package_dirs=[]
+                )
+            except Exception:  # noqa: BLE001 - the dynamics do not need a 3D model
+                geom = pin.GeometryModel()
+        out.append(geom)
+    return out[0], out[1]
 
 
 def _portable_path(path: str | None) -> str:

@@ -1,0 +1,573 @@
+"""Checks of a URDF before Pinocchio sees it: structure, numbers, inertials, mesh paths.
+
+Pinocchio's URDF parser (urdfdom) reports most faults as one generic
+``"The XML stream does not contain a valid URDF model"`` and prints its own diagnosis to
+the C-level stderr, where Python cannot catch it. :func:`check_urdf` walks the XML first
+and raises a :class:`~rasmc.exceptions.RobotLoadError` whose message names the link or
+joint at fault and the fix; :func:`capture_stderr` keeps urdfdom's diagnosis for the
+faults it does not know.
+
+The inertial checks are those of a physical rigid body: every number finite, ``m ≥ 0``,
+``m > 0`` where the body has rotational inertia, the inertia tensor ``I`` (about the
+centre of mass) positive semi-definite and its principal moments ``I₁, I₂, I₃`` meeting
+the triangle inequality ``I_a ≤ I_b + I_c`` (which every real mass distribution satisfies,
+since ``I_a = ∫ (r_b² + r_c²) dm``). A point mass (``I = 0``) passes.
+
+:func:`resolve_meshes` maps every ``<mesh filename>`` to a file inside the URDF's folder or
+the package root of a ``package://`` URI (or a folder the caller allows), refuses paths
+that leave them, and drops (with a warning naming the file) the visuals whose mesh is
+missing, so the rest of the visual model survives.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
+
+from rasmc.exceptions import (
+    InertialError,
+    MalformedURDFError,
+    MeshPathError,
+    ModelTooLargeError,
+)
+
+__all__ = [
+    "DEFAULT_MAX_DOF",
+    "MissingMeshWarning",
+    "JOINT_TYPES",
+    "capture_stderr",
+    "check_inertial",
+    "check_urdf",
+    "resolve_meshes",
+]
+
+#: Joint types that urdfdom knows, with the number of degrees of freedom each adds.
+JOINT_TYPES = {
+    "revolute": 1,
+    "continuous": 1,
+    "prismatic": 1,
+    "fixed": 0,
+    "floating": 6,
+    "planar": 3,
+}
+#: Default bound on the degrees of freedom of a loaded model. Pinocchio's ``Data`` grows
+#: about as ``nv³`` (≈ 0.6 GB at 200 DoF, 4 GB at 400); real manipulators have < 50.
+DEFAULT_MAX_DOF = 200
+_BYTES_PER_DOF3 = 66.0  # measured: pinocchio.Model.createData() for a revolute chain
+
+_T = TypeVar("_T")
+
+
+class MissingMeshWarning(UserWarning):
+    """A mesh file was not found or not readable; its visual/collision element is left out."""
+
+
+# ------------------------------------------------------------------ numbers
+def _floats(text: str | None, n: int, what: str, default: tuple[float, ...]) -> np.ndarray:
+    """``n`` finite floats from an attribute's text (``default`` when absent)."""
+    if text is None:
+        return np.array(default, float)
+    parts = text.split()
+    try:
+        values = np.array([float(p) for p in parts], float)
+    except ValueError:
+        raise MalformedURDFError(
+            f"{what} = {text!r} is not a list of numbers; write {n} numbers separated by "
+            "spaces, e.g. '0 0 1'."
+        ) from None
+    if values.shape != (n,):
+        raise MalformedURDFError(
+            f"{what} = {text!r} holds {values.size} numbers; it needs exactly {n}."
+        )
+    if not np.all(np.isfinite(values)):
+        raise MalformedURDFError(f"{what} = {text!r} is not finite; give finite numbers.")
+    return values
+
+
+def _number(element: ET.Element, attr: str, what: str, required: bool = True) -> float | None:
+    """One finite float attribute of ``element``, or ``None`` if absent and not required."""
+    text = element.get(attr)
+    if text is None:
+        if required:
+            raise MalformedURDFError(
+                f'{what} has no {attr!r} attribute; add {attr}="<number>" to <{element.tag}>.'
+            )
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise MalformedURDFError(
+            f"{what}: {attr}={text!r} is not a number; write a decimal number."
+        ) from None
+    if not math.isfinite(value):
+        raise MalformedURDFError(f"{what}: {attr}={text!r} is not finite; give a finite number.")
+    return value
+
+
+def _origin(parent: ET.Element, what: str) -> None:
+    origin = parent.find("origin")
+    if origin is not None:
+        _floats(origin.get("xyz"), 3, f"{what} <origin xyz>", (0, 0, 0))
+        _floats(origin.get("rpy"), 3, f"{what} <origin rpy>", (0, 0, 0))
+
+
+# ---------------------------------------------------------------- inertials
+def check_inertial(link: str, mass: float, inertia: np.ndarray, tol: float = 1e-6) -> None:
+    """Refuse an inertial that no rigid body has.
+
+    Args:
+        link: Name of the link (for the message).
+        mass: Mass [kg].
+        inertia: Rotational inertia about the centre of mass, shape ``(3, 3)`` [kg·m²].
+        tol: Tolerance of the eigenvalue and triangle checks, relative to the trace of
+            ``I`` (URDF files round to a few digits); 1e-12 kg·m² at least.
+
+    Raises:
+        InertialError: a value is non-finite, ``m < 0``, ``m = 0`` with ``I ≠ 0``, ``I`` is
+            not positive semi-definite, or its principal moments break the triangle
+            inequality. The message names the link and the value.
+    """
+    tensor = np.asarray(inertia, float)
+    if not (math.isfinite(mass) and np.all(np.isfinite(tensor))):
+        raise InertialError(
+            f"link {link!r}: the inertial holds a non-finite value (mass {mass}, inertia "
+            f"{tensor.tolist()}); give finite numbers."
+        )
+    if mass < 0:
+        raise InertialError(
+            f"link {link!r}: mass = {mass:g} kg is negative; a mass must be >= 0 (use a "
+            "positive value, or remove the <inertial> of a massless link)."
+        )
+    slack = tol * max(float(np.trace(tensor)), 0.0) + 1e-12
+    if mass == 0 and np.any(np.abs(tensor) > 1e-12):
+        raise InertialError(
+            f"link {link!r}: mass = 0 but the inertia is not zero; a body with rotational "
+            "inertia has a positive mass. Give the link's mass, or zero its inertia."
+        )
+    eig = np.linalg.eigvalsh(0.5 * (tensor + tensor.T))
+    if eig[0] < -slack:
+        raise InertialError(
+            f"link {link!r}: the inertia tensor is not positive semi-definite (principal "
+            f"moments {np.round(eig, 12).tolist()} kg·m²); check the signs of ixx, iyy, izz "
+            "and the size of the products ixy, ixz, iyz."
+        )
+    if eig[2] > eig[0] + eig[1] + slack:
+        raise InertialError(
+            f"link {link!r}: the principal moments {np.round(eig, 12).tolist()} kg·m² break "
+            "the triangle inequality I_max <= I_a + I_b that every rigid body meets; "
+            "check ixx, iyy, izz (an axis inertia cannot exceed the sum of the other two)."
+        )
+
+
+def _check_link_inertial(link: ET.Element, name: str) -> None:
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    what = f"link {name!r}"
+    _origin(inertial, what + " <inertial>")
+    mass_el = inertial.find("mass")
+    if mass_el is None:
+        raise MalformedURDFError(
+            f'{what}: <inertial> has no <mass>; add <mass value="..."/> (kg) or remove the '
+            "<inertial> of a massless link."
+        )
+    mass = _number(mass_el, "value", f"{what} <mass>")
+    inertia_el = inertial.find("inertia")
+    if inertia_el is None:
+        raise MalformedURDFError(
+            f"{what}: <inertial> has no <inertia>; add <inertia ixx=... iyy=... izz=... "
+            "ixy=... ixz=... iyz=.../> (kg·m² about the centre of mass)."
+        )
+    c = {
+        k: _number(inertia_el, k, f"{what} <inertia>", required=False) or 0.0
+        for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+    }
+    inertia = np.array(
+        [
+            [c["ixx"], c["ixy"], c["ixz"]],
+            [c["ixy"], c["iyy"], c["iyz"]],
+            [c["ixz"], c["iyz"], c["izz"]],
+        ]
+    )
+    try:
+        check_inertial(name, mass, inertia)
+    except InertialError as exc:
+        raise InertialError(
+            f"{exc} (To load the file as it is, pass check_inertials=False.)"
+        ) from None
+
+
+# ---------------------------------------------------------------- structure
+def check_urdf(
+    root: ET.Element,
+    *,
+    check_inertials: bool = True,
+    max_dof: int | None = DEFAULT_MAX_DOF,
+) -> None:
+    """Check the structure, numbers and (optionally) inertials of a parsed URDF.
+
+    Args:
+        root: The ``<robot>`` element.
+        check_inertials: Also check every ``<inertial>`` (:func:`check_inertial`).
+        max_dof: Refuse a model with more degrees of freedom (``None``: no bound).
+
+    Raises:
+        MalformedURDFError: a link or joint is unnamed, duplicated, of an unknown type,
+            names a missing link, lacks a required ``<limit>``, or the links do not form
+            one tree (two roots, a link with two parents, a cycle). The message names
+            the element and says how to fix it.
+        InertialError: an inertial is physically impossible.
+        ModelTooLargeError: the model has more than ``max_dof`` degrees of freedom.
+    """
+    links: dict[str, ET.Element] = {}
+    for i, link in enumerate(root.findall("link")):
+        name = link.get("name")
+        if not name:
+            raise MalformedURDFError(
+                f'<link> number {i + 1} has no name; give every link a unique name="...".'
+            )
+        if name in links:
+            raise MalformedURDFError(
+                f"two links are named {name!r}; link names must be unique (rename one)."
+            )
+        links[name] = link
+    if not links:
+        raise MalformedURDFError("the URDF has no <link>; a robot needs at least one link.")
+    joints: dict[str, ET.Element] = {}
+    parent_of: dict[str, str] = {}  # child link -> joint
+    children: dict[str, list[str]] = {}  # parent link -> child links
+    dof = 0
+    for i, joint in enumerate(root.findall("joint")):
+        name = joint.get("name")
+        if not name:
+            raise MalformedURDFError(
+                f'<joint> number {i + 1} has no name; give every joint a unique name="...".'
+            )
+        what = f"joint {name!r}"
+        if name in joints:
+            raise MalformedURDFError(
+                f"two joints are named {name!r}; joint names must be unique (rename one)."
+            )
+        joints[name] = joint
+        kind = joint.get("type")
+        if kind not in JOINT_TYPES:
+            raise MalformedURDFError(
+                f"{what} has type {kind!r}; a URDF joint type is one of "
+                f"{', '.join(repr(k) for k in JOINT_TYPES)}."
+            )
+        dof += JOINT_TYPES[kind]
+        ends = {}
+        for end in ("parent", "child"):
+            el = joint.find(end)
+            link = None if el is None else el.get("link")
+            if not link:
+                raise MalformedURDFError(
+                    f'{what} has no <{end} link="..."/>; every joint names its parent and '
+                    "child links."
+                )
+            if link not in links:
+                raise MalformedURDFError(
+                    f"{what} names {end} link {link!r}, which the URDF does not define; add "
+                    f"<link name={link!r}> or correct the name (links: "
+                    f"{', '.join(repr(n) for n in list(links)[:20])})."
+                )
+            ends[end] = link
+        parent, child = ends["parent"], ends["child"]
+        if parent == child:
+            raise MalformedURDFError(
+                f"{what} connects link {child!r} to itself; parent and child must differ."
+            )
+        if child in parent_of:
+            raise MalformedURDFError(
+                f"link {child!r} is the child of two joints, {parent_of[child]!r} and "
+                f"{name!r}; a URDF is a tree, so each link has at most one parent joint "
+                "(closed chains cannot be written in URDF)."
+            )
+        parent_of[child] = name
+        children.setdefault(parent, []).append(child)
+        _origin(joint, what)
+        if kind != "fixed":
+            axis = joint.find("axis")
+            if axis is not None:
+                xyz = _floats(axis.get("xyz"), 3, f"{what} <axis xyz>", (1, 0, 0))
+                if kind in ("revolute", "continuous", "prismatic") and not np.any(xyz):
+                    raise MalformedURDFError(
+                        f"{what} <axis xyz> is the zero vector; give the joint's axis, e.g. "
+                        "'0 0 1'."
+                    )
+        limit = joint.find("limit")
+        if kind in ("revolute", "prismatic") and limit is None:
+            raise MalformedURDFError(
+                f'{what} ({kind}) has no <limit>; add <limit lower="..." upper="..." '
+                'effort="..." velocity="..."/>, or make it \'continuous\'.'
+            )
+        if limit is not None:
+            required = kind in ("revolute", "prismatic")
+            lower = _number(limit, "lower", f"{what} <limit>", required=False)
+            upper = _number(limit, "upper", f"{what} <limit>", required=False)
+            for attr in ("effort", "velocity"):
+                value = _number(limit, attr, f"{what} <limit>", required=required)
+                if value is not None and value < 0:
+                    raise MalformedURDFError(
+                        f"{what} <limit>: {attr}={value:g} is negative; give a value >= 0."
+                    )
+            if lower is not None and upper is not None and lower > upper:
+                raise MalformedURDFError(
+                    f"{what} <limit>: lower={lower:g} > upper={upper:g}; swap them."
+                )
+        dynamics = joint.find("dynamics")
+        if dynamics is not None:
+            for attr in ("damping", "friction"):
+                value = _number(dynamics, attr, f"{what} <dynamics>", required=False)
+                if value is not None and value < 0:
+                    raise MalformedURDFError(
+                        f"{what} <dynamics>: {attr}={value:g} is negative; friction "
+                        "coefficients are >= 0."
+                    )
+    for name, joint in joints.items():
+        mimic = joint.find("mimic")
+        if mimic is not None and mimic.get("joint") not in joints:
+            raise MalformedURDFError(
+                f"joint {name!r} mimics joint {mimic.get('joint')!r}, which the URDF does not "
+                "define; correct the name or remove <mimic>."
+            )
+    roots = [n for n in links if n not in parent_of]
+    if len(roots) > 1:
+        shown = ", ".join(repr(r) for r in roots[:6]) + (", ..." if len(roots) > 6 else "")
+        raise MalformedURDFError(
+            f"the URDF has {len(roots)} root links ({shown}); a robot has one root. Connect "
+            "the others with joints, or remove them."
+        )
+    reached = set(roots)
+    stack = list(roots)
+    while stack:
+        for c in children.get(stack.pop(), []):
+            if c not in reached:
+                reached.add(c)
+                stack.append(c)
+    cycle = [n for n in links if n not in reached]
+    if cycle:
+        joint_names = [parent_of[n] for n in cycle if n in parent_of]
+        raise MalformedURDFError(
+            f"the joints {', '.join(repr(j) for j in joint_names[:6])} form a kinematic cycle "
+            f"through links {', '.join(repr(n) for n in cycle[:6])}; a URDF is a tree. Remove "
+            "one joint of the cycle."
+        )
+    if max_dof is not None and dof > max_dof:
+        gib = _BYTES_PER_DOF3 * float(dof) ** 3 / 2**30
+        raise ModelTooLargeError(
+            f"the URDF has {dof} degrees of freedom in {len(joints)} joints; rasmc loads at "
+            f"most max_dof = {max_dof} (Pinocchio's data alone would take about {gib:.3g} GiB). "
+            "Lock joints in the URDF, or pass max_dof=... to raise the bound."
+        )
+    for name, link in links.items():
+        for kind in ("visual", "collision"):
+            for el in link.findall(kind):
+                _origin(el, f"link {name!r} <{kind}>")
+        if check_inertials:
+            _check_link_inertial(link, name)
+        else:
+            inertial = link.find("inertial")
+            mass_el = None if inertial is None else inertial.find("mass")
+            if mass_el is not None:
+                _number(mass_el, "value", f"link {name!r} <mass>")
+
+
+# ------------------------------------------------------------------- meshes
+def _inside(path: Path, roots: Sequence[Path]) -> bool:
+    return any(path == r or r in path.parents for r in roots)
+
+
+def resolve_meshes(
+    root: ET.Element,
+    urdf_dir: str | os.PathLike | None,
+    package_dirs: Sequence[str | os.PathLike],
+    allow_paths: Sequence[str | os.PathLike] = (),
+) -> tuple[str, list[str]]:
+    """Resolve the URDF's mesh files within the allowed folders.
+
+    A ``package://P/rest`` URI is looked up as ``D/P/rest`` for each ``D`` of
+    ``package_dirs`` and must stay inside ``D/P``; a relative path is looked up in
+    ``urdf_dir`` (then in ``package_dirs``) and must stay inside the folder it is found
+    in; an absolute path or a ``file://`` URI must lie inside ``urdf_dir``, a package root
+    used by the URDF, or one of ``allow_paths``. Symbolic links are followed before the
+    check.
+
+    Args:
+        root: The ``<robot>`` element (not modified).
+        urdf_dir: Folder of the URDF file (``None`` for an XML string).
+        package_dirs: Folders searched for ``package://`` URIs.
+        allow_paths: Further folders from which meshes may be read.
+
+    Returns:
+        ``(xml, missing)``: the URDF text with every mesh filename replaced by its resolved
+        absolute path and without the ``<visual>``/``<collision>`` elements whose mesh file
+        does not exist; and the missing files (a :class:`MissingMeshWarning` is issued for
+        each).
+
+    Raises:
+        MeshPathError: a mesh path leaves the allowed folders; the message names the link,
+            the path and the ``allow_paths`` fix.
+    """
+    root = _copy(root)
+    pkg_dirs = [Path(d).resolve() for d in package_dirs]
+    base = None if urdf_dir is None else Path(urdf_dir).resolve()
+    extra = [Path(p).resolve() for p in allow_paths]
+    used_roots: list[Path] = []
+    pending: list[tuple[ET.Element, ET.Element, str, Path | None, str]] = []
+    for link in root.findall("link"):
+        lname = link.get("name", "?")
+        for kind in ("visual", "collision"):
+            for el in link.findall(kind):
+                mesh = el.find("geometry/mesh")
+                if mesh is None or mesh.get("filename") is None:
+                    continue
+                uri = mesh.get("filename", "")
+                target, pkg_root = _locate(uri, lname, base, pkg_dirs)
+                if pkg_root is not None:
+                    used_roots.append(pkg_root)
+                pending.append((link, el, uri, target, lname))
+    allowed = ([base] if base is not None else []) + used_roots + extra
+    missing: list[str] = []
+    for link, el, uri, target, lname in pending:
+        if target is None or not target.is_file():
+            shown = uri if target is None else str(target)
+            missing.append(shown)
+            warnings.warn(
+                f"link {lname!r}: mesh file {shown!r} not found; this {el.tag} is left out "
+                "(the rest of the visual model is kept). Pass package_dirs=... if the mesh "
+                "lives elsewhere.",
+                stacklevel=3,
+            )
+            link.remove(el)
+            continue
+        real = target.resolve()
+        if not _inside(real, allowed):
+            raise MeshPathError(
+                f"link {lname!r}: mesh {uri!r} resolves to {str(real)!r}, outside the URDF's "
+                "folder and its package roots; rasmc reads meshes only there. Move the mesh, "
+                "or allow its folder with allow_paths=[...]."
+            )
+        el.find("geometry/mesh").set("filename", str(real))
+    return ET.tostring(root, encoding="unicode"), missing
+
+
+def _copy(root: ET.Element) -> ET.Element:
+    return ET.fromstring(ET.tostring(root, encoding="unicode"))
+
+
+def _locate(
+    uri: str, link: str, base: Path | None, pkg_dirs: Sequence[Path]
+) -> tuple[Path | None, Path | None]:
+    """``(candidate file or None, package root or None)`` for a mesh URI."""
+    if uri.startswith("package://"):
+        rest = uri[len("package://") :]
+        package, _, sub = rest.partition("/")
+        if package in ("", ".", "..") or "\\" in package:
+            raise MeshPathError(
+                f"link {link!r}: mesh {uri!r} does not start with a package name; write "
+                "package://<package>/<path inside the package>."
+            )
+        if Path(os.path.normpath(Path(package) / sub)).parts[:1] != (package,):
+            raise MeshPathError(
+                f"link {link!r}: mesh {uri!r} leaves its package {package!r}; a package:// "
+                "path must stay inside its package (no '..' above it)."
+            )
+        first = None
+        for d in pkg_dirs:
+            cand = d / package / sub
+            proot = (d / package).resolve()
+            if first is None:
+                first = (cand, proot)
+            if cand.exists():
+                if not _inside(cand.resolve(), [proot]):
+                    raise MeshPathError(
+                        f"link {link!r}: mesh {uri!r} leaves its package root "
+                        f"{str(proot)!r}; a package:// path must stay inside its package."
+                    )
+                return cand, proot
+        return (None, None) if first is None else (first[0], None)
+    if uri.startswith("file://"):
+        return Path(uri[len("file://") :]), None
+    if "://" in uri:
+        raise MeshPathError(
+            f"link {link!r}: mesh {uri!r} uses an unsupported scheme; rasmc reads local files "
+            "only (package://, file:// or a path)."
+        )
+    p = Path(uri)
+    if p.is_absolute():
+        return p, None
+    if os.path.normpath(p).startswith(".."):
+        raise MeshPathError(
+            f"link {link!r}: mesh {uri!r} climbs above the URDF's folder; keep meshes inside "
+            "it, or give an absolute path and allow its folder with allow_paths=[...]."
+        )
+    for d in ([base] if base is not None else []) + list(pkg_dirs):
+        cand = d / p
+        if cand.exists():
+            if not _inside(cand.resolve(), [d]):
+                raise MeshPathError(
+                    f"link {link!r}: mesh {uri!r} leaves the folder {str(d)!r} it is "
+                    "relative to; keep meshes inside the URDF's folder or allow their folder "
+                    "with allow_paths=[...]."
+                )
+            return cand, None
+    return (base / p if base is not None else p), None
+
+
+# ------------------------------------------------------------------- stderr
+@contextlib.contextmanager
+def _fd2_to(file) -> Iterator[None]:
+    import sys
+
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable fd 2 (e.g. some embedded interpreters)
+        yield
+        return
+    try:
+        os.dup2(file.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def capture_stderr(fn: Callable[[], _T]) -> tuple[_T | None, str, BaseException | None]:
+    """Call ``fn()`` with the process's stderr (fd 2) going to a temporary file.
+
+    Returns:
+        ``(result, stderr_text, exception)``: the exception ``fn`` raised (or ``None``) is
+        returned rather than raised, so the caller can put the text into its message.
+    """
+    with tempfile.TemporaryFile(mode="w+b") as f:
+        result, error = None, None
+        with _fd2_to(f):
+            try:
+                result = fn()
+            except Exception as exc:  # handed back to the caller with the captured text
+                error = exc
+        f.seek(0)
+        text = f.read().decode(errors="replace")
+    return result, text, error
+
+
+def urdfdom_diagnosis(text: str) -> str:
+    """The error lines of urdfdom, joined on one line (its ``at line ... in ...cpp`` dropped)."""
+    lines = []
+    for line in text.splitlines():
+        line = line.strip()
+        if not line or line.startswith("at line"):
+            continue
+        lines.append(line.removeprefix("Error:").strip())
+    return "; ".join(lines)
