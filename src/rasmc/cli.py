@@ -161,6 +161,14 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _add_overwrite(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing non-empty output folder as a whole (else refused)",
+    )
+
+
 def _joint_list(text: str) -> list[str]:
     return [j.strip() for j in text.split(",") if j.strip()]
 
@@ -193,18 +201,19 @@ def _one_line(exc: BaseException) -> str:
 
 # ----------------------------------------------------------------------- commands
 def _cmd_run(args: argparse.Namespace) -> int:
+    from rasmc.results import safe_folder_name
     from rasmc.scenario import load_scenario, run_scenario
 
     overrides = _parse_set(args.set or [])
     if args.duration is not None:
         overrides["simulation.duration"] = args.duration
     scenario = load_scenario(args.scenario, overrides=overrides or None)
-    out = Path(args.out) if args.out else Path("out") / scenario.name
+    out = Path(args.out) if args.out else Path("out") / safe_folder_name(scenario.name)
     bar = _progress_for(args, scenario.duration)
     figures = False if args.no_figures else None
     _say(args, f"Running {scenario.name!r} ({scenario.duration:g} s) -> {out}")
     try:
-        run = run_scenario(scenario, out, progress=bar, figures=figures)
+        run = run_scenario(scenario, out, progress=bar, figures=figures, overwrite=args.overwrite)
     except SimulationInterrupted as exc:
         return _interrupted(exc, out)
     except DivergenceError as exc:
@@ -233,6 +242,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
             duration=args.duration,
             figures=not args.no_figures,
             progress=bar,
+            overwrite=args.overwrite,
         )
     except SimulationInterrupted as exc:
         return _interrupted(exc, out)
@@ -505,6 +515,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="a TOML file or a preset name")
     p.add_argument("-o", "--out", metavar="DIR", help="output folder (default: out/<name>)")
+    _add_overwrite(p)
     p.add_argument(
         "--duration", type=_positive_float, metavar="S", help="override simulation.duration [s]"
     )
@@ -527,6 +538,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--example", type=int, choices=(1, 2), required=True, help="1 or 2")
     p.add_argument("-o", "--out", metavar="DIR", help="output folder (default: out/paper_exampleN)")
+    _add_overwrite(p)
     p.add_argument(
         "--friction",
         type=_friction,

@@ -117,14 +117,21 @@ class ExampleResult:
         """The metrics and settings (JSON-serialisable)."""
         return to_jsonable({"name": self.name, "settings": self.settings, "metrics": self.metrics})
 
-    def save(self, out: str | os.PathLike, *, figures: bool = True) -> Path:
+    def save(self, out: str | os.PathLike, *, figures: bool = True, overwrite: bool = True) -> Path:
         """Write ``out/<controller>/`` result folders, ``out/metrics.json`` and figures.
 
         Figures: ``comparison.png`` (‖e‖ and ‖τ‖ of both controllers) and, per controller,
-        ``<controller>/figure.png`` (the paper's Fig. 2/3 panels for this run).
+        ``<controller>/figure.png`` (the paper's Fig. 2/3 panels for this run). ``out`` is
+        written as a whole (:class:`rasmc.results.ResultFolder`) and replaces an earlier
+        folder unless ``overwrite=False``.
         """
-        d = Path(out)
-        d.mkdir(parents=True, exist_ok=True)
+        from rasmc.results import ResultFolder
+
+        with ResultFolder(out, overwrite=overwrite) as d:
+            self._write(d, figures)
+        return Path(out)
+
+    def _write(self, d: Path, figures: bool) -> None:
         for c, res in self.results.items():
             res.save(d / c)
         (d / "metrics.json").write_text(json.dumps(self.to_dict(), indent=2) + "\n")
@@ -137,7 +144,6 @@ class ExampleResult:
             plt.close(plots.plot_comparison(self.results, d / "comparison.png", title=title))
             for c, res in self.results.items():
                 plt.close(plots.plot_result(res, d / c / "figure.png", title=f"{self.name} — {c}"))
-        return d
 
 
 def boundary_layer_deltas(robot: Robot, q, phi, bandwidth: float) -> np.ndarray:

@@ -172,7 +172,11 @@ class ModelTooLargeError(RobotLoadError):
     """The model has more degrees of freedom than the loader's bound."""
 
 
-class OutputExistsError(ResultFormatError, FileExistsError):
+class OutputFolderError(ResultFormatError):
+    """The output folder cannot be written (its parent is a file, or not writable)."""
+
+
+class OutputExistsError(OutputFolderError, FileExistsError):
     """The output folder exists and is not empty, and overwriting was not asked for."""
 
     def __str__(self) -> str:  # FileExistsError would otherwise format errno/strerror

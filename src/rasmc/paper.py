@@ -35,10 +35,10 @@ from rasmc.controllers import (
     RobustAdaptiveSMC,
 )
 from rasmc.disturbances import paper_example2
-from rasmc.exceptions import ConfigurationError
+from rasmc.exceptions import ConfigurationError, SimulationError
 from rasmc.parameters import Partition, paper_two_link_parameters
 from rasmc.regressor import Regressor
-from rasmc.results import SimulationResult
+from rasmc.results import SimulationResult, check_output_folder
 from rasmc.robots import load_robot
 from rasmc.simulation import Plant, simulate
 from rasmc.trajectories import Constant
@@ -154,29 +154,38 @@ def run_example(
     phi=0.5,
     figures: bool = True,
     progress=None,
+    overwrite: bool = False,
 ) -> PaperRun:
     """Run Example 1 or 2 of Section V; with ``out``, write its files there.
 
     Files: ``result.npz``, ``scenario.json``, ``metrics.json``, ``figure.png`` (panels
-    (a)–(e) of Fig. 2/3 and V(t)), one PNG per panel, ``table.txt``.
+    (a)–(e) of Fig. 2/3 and V(t)), one PNG per panel, ``table.txt``. The folder is written
+    as a whole (:class:`rasmc.results.ResultFolder`); an existing non-empty ``out`` is
+    refused before the run unless ``overwrite``. A run that stops saves its partial result.
     """
     _check_example(example)
     controller = paper_controller(example, phi=phi)
     plant = paper_plant(example, friction)
+    if out is not None:
+        check_output_folder(out, overwrite)
     t0 = time.perf_counter()
-    result = simulate(
-        controller,
-        plant,
-        Constant([0.0, 0.0]),
-        duration,
-        q0=np.deg2rad([60.0, -60.0]),
-        v0=np.zeros(2),
-        control_period=control_period,
-        substeps=substeps,
-        scenario={"preset": f"paper_example{example}"},
-        progress=progress,
-        save_to=out,
-    )
+    try:
+        result = simulate(
+            controller,
+            plant,
+            Constant([0.0, 0.0]),
+            duration,
+            q0=np.deg2rad([60.0, -60.0]),
+            v0=np.zeros(2),
+            control_period=control_period,
+            substeps=substeps,
+            scenario={"preset": f"paper_example{example}"},
+            progress=progress,
+        )
+    except SimulationError as exc:
+        if out is not None and exc.partial is not None:
+            exc.partial.save(out, overwrite=overwrite)
+        raise
     wall = time.perf_counter() - t0
     metrics = result.metrics()
     tail = (min(PRECISION_WINDOW[0], duration * 5 / 6), duration)
@@ -188,27 +197,33 @@ def run_example(
     metrics["theta_hat_final"] = result.theta_hat[-1].tolist()
     metrics["theta_true"] = result.theta_true[-1].tolist()
     metrics["wall_time_s"] = wall
+    metrics["run_id"] = result.run_id  # shared with result.npz and scenario.json
     run = PaperRun(example, result, metrics, wall)
     if out is not None:
-        d = Path(out)
-        d.mkdir(parents=True, exist_ok=True)
-        (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        (d / "table.txt").write_text(run.table() + "\n")
-        if figures:
-            from rasmc import plots
-
-            fig = plots.plot_result(
-                result, d / "figure.png", title=f"Paper Example {example} reproduced by rasmc"
-            )
-            import matplotlib.pyplot as plt
-
-            plt.close(fig)
-            for panel in plots.PANELS:
-                ax = plots.plot_panel(result, panel)
-                ax.figure.tight_layout()
-                ax.figure.savefig(d / f"{panel}.png", dpi=110)
-                plt.close(ax.figure)
+        result.save(
+            out, overwrite=overwrite, extra=lambda d: _write_files(run, d, figures, example)
+        )
     return run
+
+
+def _write_files(run: PaperRun, d: Path, figures: bool, example: int) -> None:
+    metrics, result = run.metrics, run.result
+    (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    (d / "table.txt").write_text(run.table() + "\n")
+    if figures:
+        from rasmc import plots
+
+        fig = plots.plot_result(
+            result, d / "figure.png", title=f"Paper Example {example} reproduced by rasmc"
+        )
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        for panel in plots.PANELS:
+            ax = plots.plot_panel(result, panel)
+            ax.figure.tight_layout()
+            ax.figure.savefig(d / f"{panel}.png", dpi=110)
+            plt.close(ax.figure)
 
 
 def computed_torque_baseline(example: int = 1, *, exact: bool = False) -> ComputedTorque:

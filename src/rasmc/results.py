@@ -8,20 +8,40 @@ function with the plant's true ``M`` and ``θ``).
 On disk a result is a folder with ``result.npz`` (the arrays, under the names below) and
 ``scenario.json`` (everything needed to redo the run, including the plant's true viscous
 and Coulomb friction per joint).
+
+A folder is written as a whole (:class:`ResultFolder`): into a hidden sibling
+``.<name>.tmp-<pid>-<random>``, which then takes the place of ``<name>`` in one rename (an
+atomic exchange where the system has one), so a crash at any moment leaves the previous
+folder or the new one, never a mix. ``result.npz``, ``scenario.json`` and ``metrics.json``
+share a run id; :func:`load_result` checks it, and the shapes and names, and refuses a mix.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
+import shutil
+import sys
+import tempfile
+import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
-from rasmc.exceptions import ResultFormatError
+from rasmc.exceptions import OutputExistsError, OutputFolderError, ResultFormatError
 
-__all__ = ["ARRAY_FIELDS", "SimulationResult", "load_result", "to_jsonable"]
+__all__ = [
+    "ARRAY_FIELDS",
+    "ResultFolder",
+    "SimulationResult",
+    "check_output_folder",
+    "load_result",
+    "safe_folder_name",
+    "to_jsonable",
+]
 
 #: Names of the arrays of a result (the keys of ``result.npz``), with their shapes.
 ARRAY_FIELDS = {
@@ -162,43 +182,113 @@ class SimulationResult:
         return float(self.t[outside[-1] + 1])
 
     # ------------------------------------------------------------- save/load
-    def save(self, directory: str | os.PathLike) -> Path:
-        """Write ``result.npz`` and ``scenario.json`` into ``directory`` (created)."""
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
+    @property
+    def run_id(self) -> str:
+        """Identifier shared by the files of this run's folder (made on first use)."""
+        rid = self.info.get("run_id")
+        if not isinstance(rid, str) or not rid:
+            rid = self.info["run_id"] = uuid.uuid4().hex
+        return rid
+
+    def save(
+        self,
+        directory: str | os.PathLike,
+        *,
+        overwrite: bool = False,
+        extra: Callable[[Path], None] | None = None,
+    ) -> Path:
+        """Write the result folder ``directory`` as a whole.
+
+        Args:
+            directory: The folder; its parents are created.
+            overwrite: Replace an existing non-empty folder (the whole folder: no file of
+                the earlier one is left). Default: refuse it.
+            extra: Called with the staging folder to add files (metrics, figures) that
+                appear together with the result.
+
+        Returns:
+            The folder, holding ``result.npz`` and ``scenario.json`` (plus ``extra``'s).
+
+        Raises:
+            OutputExistsError: ``directory`` exists, is not empty and ``overwrite`` is false.
+            OutputFolderError: ``directory`` cannot be created or written.
+        """
+        with ResultFolder(directory, overwrite=overwrite) as stage:
+            self.write_into(stage)
+            if extra is not None:
+                extra(stage)
+        return Path(directory)
+
+    def write_into(self, folder: str | os.PathLike) -> None:
+        """Write ``result.npz`` then ``scenario.json`` into the existing ``folder`` as is.
+
+        Prefer :meth:`save`; this is the step it runs inside its staging folder.
+        """
+        d = Path(folder)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
-        tmp = d / "result.tmp.npz"
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, d / "result.npz")
+        np.savez_compressed(d / "result.npz", run_id=np.array(self.run_id), **arrays)
+        _step("result.npz")
         meta = {"scenario": self.scenario, "names": self.names, "info": self.info}
         (d / "scenario.json").write_text(json.dumps(to_jsonable(meta), indent=2) + "\n")
-        return d
+        _step("scenario.json")
 
     @classmethod
     def load(cls, directory: str | os.PathLike) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by :meth:`save`.
+
+        Raises:
+            ResultFormatError: a file is missing, truncated or corrupt, the arrays' shapes
+                disagree with each other or with the names in ``scenario.json``, or the
+                files carry different run ids (a mix of two runs). The message names the
+                file(s).
+        """
         d = Path(directory)
         npz, js = d / "result.npz", d / "scenario.json"
         if not npz.is_file() or not js.is_file():
             missing = [p.name for p in (npz, js) if not p.is_file()]
+            backups = sorted(d.parent.glob(f".{d.name}.old-*")) if d.name else []
+            hint = (
+                f" A write of this folder was interrupted; the previous result is in "
+                f"{str(backups[-1])!r} (saving again restores it)."
+                if backups and not d.exists()
+                else ""
+            )
             raise ResultFormatError(
                 f"{str(d)!r} is not a result folder: missing {missing}. A result folder holds "
                 "result.npz and scenario.json (written by SimulationResult.save or `rasmc run`)."
+                + hint
             )
-        with np.load(npz) as data:
-            absent = [k for k in ARRAY_FIELDS if k not in data.files]
-            if absent:
-                raise ResultFormatError(f"{str(npz)!r} lacks the arrays {absent}.")
-            arrays = {k: data[k] for k in ARRAY_FIELDS}
+        arrays, npz_id = _read_npz(npz)
         try:
             meta = json.loads(js.read_text())
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ResultFormatError(f"{str(js)!r} is not valid JSON: {exc}.") from exc
+        if not isinstance(meta, dict) or not all(
+            isinstance(meta.get(k, {}), dict) for k in ("scenario", "names", "info")
+        ):
+            raise ResultFormatError(
+                f"{str(js)!r} is not a result's scenario.json: it must be an object with the "
+                "objects 'scenario', 'names' and 'info'."
+            )
+        info = meta.get("info", {})
+        _check_together(npz, js, arrays, npz_id, meta.get("names", {}), info)
+        metrics = d / "metrics.json"
+        if metrics.is_file():
+            try:
+                m_id = json.loads(metrics.read_text()).get("run_id")
+            except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
+                m_id = None  # metrics are a by-product: a broken file does not hide the result
+            if m_id is not None and m_id != info.get("run_id"):
+                raise ResultFormatError(
+                    f"{str(metrics)!r} (run {m_id}) and {str(js)!r} (run "
+                    f"{info.get('run_id')}) come from different runs; the folder mixes two "
+                    "results. Run again into an empty folder."
+                )
         return cls(
             **arrays,
             scenario=meta.get("scenario", {}),
             names=meta.get("names", {}),
-            info=meta.get("info", {}),
+            info=info,
         )
 
     def __eq__(self, other) -> bool:  # arrays compare element-wise; keep == meaningful
@@ -237,3 +327,252 @@ def to_jsonable(obj):
     if isinstance(obj, float) and not np.isfinite(obj):
         return None if np.isnan(obj) else ("inf" if obj > 0 else "-inf")
     return obj
+
+
+# ------------------------------------------------------------------ reading
+_ONE_D = ("t", "V", "V_phi")
+_Q_LIKE = ("q", "q_measured", "q_d")
+_THETA = ("theta_hat", "theta_true")
+
+
+def _read_npz(npz: Path) -> tuple[dict[str, np.ndarray], str | None]:
+    """The arrays of ``result.npz`` and its run id; a project error for a broken file."""
+    try:
+        with np.load(npz, allow_pickle=False) as data:
+            absent = [k for k in ARRAY_FIELDS if k not in data.files]
+            if absent:
+                raise ResultFormatError(
+                    f"{str(npz)!r} lacks the arrays {absent}; it was not written by rasmc "
+                    "or is damaged. Run the scenario again."
+                )
+            arrays = {k: data[k] for k in ARRAY_FIELDS}
+            run_id = str(data["run_id"]) if "run_id" in data.files else None
+    except ResultFormatError:
+        raise
+    except Exception as exc:  # zipfile.BadZipFile, EOFError, ValueError, OSError, zlib.error
+        raise ResultFormatError(
+            f"{str(npz)!r} is truncated or corrupt ({type(exc).__name__}: {exc}); it cannot "
+            "be read. Run the scenario again to rewrite the folder."
+        ) from exc
+    return arrays, run_id
+
+
+def _check_together(npz: Path, js: Path, arrays: dict, npz_id, names: dict, info: dict) -> None:
+    """Refuse arrays whose shapes disagree, or that do not belong to ``scenario.json``."""
+    json_id = info.get("run_id")
+    if npz_id != json_id:
+        raise ResultFormatError(
+            f"{str(npz)!r} (run {npz_id}) and {str(js)!r} (run {json_id}) come from "
+            "different runs; the folder mixes two results. Run again into an empty folder."
+        )
+    n = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
+    for k, a in arrays.items():
+        want = 1 if k in _ONE_D else 2
+        if a.ndim != want or a.shape[0] != n:
+            raise ResultFormatError(
+                f"{str(npz)!r}: array {k!r} has shape {a.shape}; with {n} time steps it must "
+                f"have {want} dimension(s) and {n} rows. The file is damaged; run again."
+            )
+        if a.dtype.kind not in "biuf":
+            raise ResultFormatError(
+                f"{str(npz)!r}: array {k!r} holds {a.dtype} values; it must be numeric."
+            )
+    groups = (
+        ("nq", _Q_LIKE),
+        ("L", _THETA),
+        ("nv", tuple(k for k in ARRAY_FIELDS if k not in _ONE_D + _Q_LIKE + _THETA)),
+    )
+    width = {}
+    for label, keys in groups:
+        sizes = {k: arrays[k].shape[1] for k in keys}
+        if len(set(sizes.values())) > 1:
+            raise ResultFormatError(
+                f"{str(npz)!r}: the arrays disagree on {label}: {sizes}. The file is damaged."
+            )
+        width[label] = next(iter(sizes.values()))
+    for key, label in (("joints", "nv"), ("estimated", "L")):
+        listed = names.get(key)
+        if listed is not None and (not isinstance(listed, list) or len(listed) != width[label]):
+            count = len(listed) if isinstance(listed, list) else listed
+            raise ResultFormatError(
+                f"{str(js)!r} names {count} {key} but {str(npz)!r} has {label} = "
+                f"{width[label]}; the two files do not belong together. Run again into an "
+                "empty folder."
+            )
+    steps = info.get("steps")
+    if isinstance(steps, int) and steps != n:
+        raise ResultFormatError(
+            f"{str(js)!r} records {steps} steps but {str(npz)!r} holds {n}; the two files do "
+            "not belong together. Run again into an empty folder."
+        )
+
+
+# ------------------------------------------------------------------ writing
+#: Test seam: called with the name of each completed write step (fault-injection tests).
+_STEP_HOOK: Callable[[str], None] | None = None
+
+
+def _step(name: str) -> None:
+    if _STEP_HOOK is not None:
+        _STEP_HOOK(name)
+
+
+def safe_folder_name(name: str) -> str:
+    """``name`` as one folder name: no separators, no ``..``, no leading dot, not empty.
+
+    Used for default output folders (``out/<scenario name>``) so that a scenario named
+    ``../../x`` still writes under ``out/``.
+    """
+    cleaned = "".join(c if (c.isalnum() or c in "-_.") else "_" for c in str(name))
+    cleaned = cleaned.replace("..", "_").strip("._")
+    return cleaned or "run"
+
+
+def check_output_folder(directory: str | os.PathLike, overwrite: bool = False) -> Path:
+    """Check, before a run, that a result folder can be written at ``directory``.
+
+    Creates the missing parents and proves them writable by creating (and removing) a
+    staging folder beside ``directory``.
+
+    Raises:
+        OutputExistsError: ``directory`` exists and is not empty, and ``overwrite`` is
+            false; or it is a file.
+        OutputFolderError: the parent cannot be created or written.
+    """
+    d = Path(directory)
+    if d.name in ("", ".", ".."):
+        raise OutputFolderError(
+            f"{str(directory)!r} is not a usable result folder name; give a folder path such "
+            "as out/run1."
+        )
+    if d.exists() and not d.is_dir():
+        raise OutputExistsError(
+            f"{str(d)!r} is a file, not a folder; choose another output folder."
+        )
+    if d.is_dir() and not overwrite:
+        entries = sorted(p.name for p in d.iterdir())
+        if entries:
+            shown = ", ".join(entries[:6]) + (", ..." if len(entries) > 6 else "")
+            raise OutputExistsError(
+                f"the output folder {str(d)!r} already holds {len(entries)} entries ({shown}); "
+                "pass overwrite=True (--overwrite on the command line) to replace it as a "
+                "whole, or choose another folder."
+            )
+    blocker = next((a for a in d.parents if a.exists()), None)
+    if blocker is not None and not blocker.is_dir():
+        raise OutputFolderError(
+            f"cannot write the output folder {str(d)!r}: {str(blocker)!r} is a file, not a "
+            "folder. Choose another output folder."
+        )
+    try:
+        d.parent.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.mkdtemp(prefix=f".{d.name}.probe-", dir=d.parent)
+        os.rmdir(probe)
+    except OSError as exc:
+        raise OutputFolderError(
+            f"cannot write the output folder {str(d)!r}: {exc.strerror or exc} "
+            f"({type(exc).__name__}). Choose a folder in a writable location."
+        ) from exc
+    return d
+
+
+class ResultFolder:
+    """A folder written as a whole: ``with ResultFolder(d) as stage: <write into stage>``.
+
+    Files go into a hidden sibling ``.<name>.tmp-<pid>-<random>``. On leaving the block
+    without an exception, the staging folder takes ``d``'s place: by an atomic exchange
+    (Linux ``renameat2(RENAME_EXCHANGE)``) when ``d`` exists, else by one rename; the
+    previous folder is then removed. On an exception the staging folder is removed and
+    ``d`` is untouched. Staging folders left by killed processes are removed first, and a
+    previous folder that a crash left aside (``.<name>.old-*``) is put back.
+
+    Args:
+        directory: The folder to write.
+        overwrite: Replace an existing non-empty folder (else :class:`OutputExistsError`).
+    """
+
+    def __init__(self, directory: str | os.PathLike, *, overwrite: bool = False) -> None:
+        self.target = Path(directory)
+        _recover(self.target)
+        check_output_folder(self.target, overwrite)
+        self.stage: Path | None = None
+
+    def __enter__(self) -> Path:
+        prefix = f".{self.target.name}.tmp-{os.getpid()}-"
+        self.stage = Path(tempfile.mkdtemp(prefix=prefix, dir=self.target.parent))
+        return self.stage
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        stage, self.stage = self.stage, None
+        if exc_type is not None:
+            shutil.rmtree(stage, ignore_errors=True)
+            return False
+        _step("staged")
+        _swap_in(stage, self.target)
+        return False
+
+
+def _swap_in(stage: Path, target: Path) -> None:
+    """Put the complete folder ``stage`` at ``target``; remove what was there."""
+    if not target.exists():
+        os.rename(stage, target)
+        _step("renamed")
+        return
+    if _exchange(stage, target):  # stage now holds the previous folder
+        _step("exchanged")
+        shutil.rmtree(stage, ignore_errors=True)
+        _step("cleaned")
+        return
+    backup = target.with_name(f".{target.name}.old-{uuid.uuid4().hex[:12]}")
+    os.rename(target, backup)  # a crash before the next rename is undone by _recover
+    _step("moved-aside")
+    os.rename(stage, target)
+    _step("renamed")
+    shutil.rmtree(backup, ignore_errors=True)
+    _step("cleaned")
+
+
+#: Use the atomic exchange where available (tests switch it off to cover the fallback).
+_USE_EXCHANGE = True
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically swap two paths (Linux renameat2 RENAME_EXCHANGE); False if unsupported."""
+    if not (_USE_EXCHANGE and sys.platform.startswith("linux")):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    rc = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    return rc == 0
+
+
+def _recover(target: Path) -> None:
+    """Remove staging folders of dead writers; put back a previous folder left aside."""
+    parent = target.parent
+    if not parent.is_dir() or not target.name:
+        return
+    for p in parent.glob(f".{target.name}.tmp-*"):
+        pid = p.name[len(f".{target.name}.tmp-") :].split("-")[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(p, ignore_errors=True)
+    for p in sorted(parent.glob(f".{target.name}.old-*")):
+        if not target.exists() and p.is_dir():
+            os.rename(p, target)  # the previous folder, set aside by a writer that died
+        else:
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -1634,6 +1634,7 @@ def _metrics(scenario: Scenario, result, controller, wall: float) -> dict:
     metrics["completed"] = result.completed
     metrics["steps"] = result.n_steps
     metrics["wall_time_s"] = wall
+    metrics["run_id"] = result.run_id  # shared with result.npz and scenario.json
     return metrics
 
 
@@ -1696,11 +1697,15 @@ def _robot_label(scenario: Scenario) -> str:
     return str(scenario.robot.get("name") or Path(scenario.robot.get("path", "")).name)
 
 
-def _write_outputs(run: ScenarioRun, figures: bool) -> None:
-    d = run.out
-    if d is None:
+def _write_outputs(run: ScenarioRun, figures: bool, overwrite: bool = False) -> None:
+    if run.out is None:
         return
-    d.mkdir(parents=True, exist_ok=True)
+    # The folder is written as a whole (rasmc.results.ResultFolder): files go to a staging
+    # sibling that then replaces run.out.
+    run.result.save(run.out, overwrite=overwrite, extra=lambda d: _write_files(run, figures, d))
+
+
+def _write_files(run: ScenarioRun, figures: bool, d: Path) -> None:
     from rasmc.results import to_jsonable
 
     (d / "metrics.json").write_text(json.dumps(to_jsonable(run.metrics), indent=2) + "\n")
@@ -1731,6 +1736,7 @@ def run_scenario(
     progress: Callable[[float], None] | None = None,
     figures: bool | None = None,
     duration: float | None = None,
+    overwrite: bool = False,
 ) -> ScenarioRun:
     """Build and run a scenario; with ``out``, write its result folder.
 
@@ -1745,33 +1751,41 @@ def run_scenario(
         progress: Called with the fraction done (0..1), about every 1 % of the run.
         figures: Override ``outputs.figures``.
         duration: Override ``simulation.duration`` [s].
+        overwrite: Replace an existing non-empty ``out`` as a whole (else refused, before
+            the run starts).
 
     Returns:
         The :class:`ScenarioRun`.
 
     Raises:
         ScenarioError: the scenario is invalid.
+        OutputExistsError: ``out`` is not empty and ``overwrite`` is false.
+        OutputFolderError: ``out`` cannot be written (checked before the run).
         DivergenceError, SimulationInterrupted: the run stopped; ``.partial`` holds the
             result so far, already saved in ``out`` (with its metrics) when given.
     """
+    from rasmc.results import check_output_folder
+
     scenario = load_scenario(scenario)
     if duration is not None:
         scenario = scenario.with_overrides({"simulation.duration": duration})
     objects = scenario.build()
-    d = None if out is None else Path(out)
+    d = None if out is None else check_output_folder(out, overwrite)
     t0 = time.perf_counter()
     try:
-        result = objects.simulate(progress=progress, save_to=d)
+        result = objects.simulate(progress=progress)
     except SimulationError as exc:
         partial = exc.partial
         if partial is not None and d is not None:
             metrics = _metrics(scenario, partial, objects.controller, time.perf_counter() - t0)
             _write_outputs(
-                ScenarioRun(scenario, partial, metrics, d, metrics["wall_time_s"]), figures=False
+                ScenarioRun(scenario, partial, metrics, d, metrics["wall_time_s"]),
+                figures=False,
+                overwrite=overwrite,
             )
         raise
     wall = time.perf_counter() - t0
     metrics = _metrics(scenario, result, objects.controller, wall)
     run = ScenarioRun(scenario, result, metrics, d, wall)
-    _write_outputs(run, scenario.outputs["figures"] if figures is None else figures)
+    _write_outputs(run, scenario.outputs["figures"] if figures is None else figures, overwrite)
     return run

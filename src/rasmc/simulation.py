@@ -34,7 +34,7 @@ from rasmc.exceptions import (
     ShapeError,
     SimulationInterrupted,
 )
-from rasmc.results import SimulationResult
+from rasmc.results import SimulationResult, check_output_folder
 from rasmc.robot import Robot
 from rasmc.trajectories import Reference, check_limits
 
@@ -262,6 +262,8 @@ def simulate(
         raise ConfigurationError(f"control_period must be positive [s]; got {control_period}.")
     if int(substeps) != substeps or substeps < 1:
         raise ConfigurationError(f"substeps must be a positive integer; got {substeps}.")
+    if save_to is not None:  # before the run, not after it (rasmc.results)
+        check_output_folder(save_to)
     nominal, true0 = controller.robot, plant.robot
     if nominal.nq != true0.nq or nominal.nv != true0.nv:
         raise ShapeError(
