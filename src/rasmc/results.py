@@ -243,20 +243,14 @@ class SimulationResult:
                 file(s).
         """
         d = Path(directory)
+        if not d.exists():
+            _recover(d)  # a writer killed mid-swap left the previous folder aside: put it back
         npz, js = d / "result.npz", d / "scenario.json"
         if not npz.is_file() or not js.is_file():
             missing = [p.name for p in (npz, js) if not p.is_file()]
-            backups = sorted(d.parent.glob(f".{d.name}.old-*")) if d.name else []
-            hint = (
-                f" A write of this folder was interrupted; the previous result is in "
-                f"{str(backups[-1])!r} (saving again restores it)."
-                if backups and not d.exists()
-                else ""
-            )
             raise ResultFormatError(
                 f"{str(d)!r} is not a result folder: missing {missing}. A result folder holds "
                 "result.npz and scenario.json (written by SimulationResult.save or `rasmc run`)."
-                + hint
             )
         arrays, npz_id = _read_npz(npz)
         try:

@@ -446,6 +446,7 @@ def resolve_meshes(
                 f"link {lname!r}: mesh file {shown!r} not found; this {el.tag} is left out "
                 "(the rest of the visual model is kept). Pass package_dirs=... if the mesh "
                 "lives elsewhere.",
+                MissingMeshWarning,
                 stacklevel=3,
             )
             link.remove(el)
