@@ -1,0 +1,160 @@
+"""Property-based tests (hypothesis): mutated inputs give a rasmc error or a valid object.
+
+Random mutations of a valid URDF (attribute values, deleted, duplicated or renamed
+elements, truncated or spliced text) and random damage to a result folder's files must
+end in a :class:`~rasmc.exceptions.RasmcError` or in a valid object — never in another
+exception type (a numpy, zipfile, XML or Pinocchio error escaping).
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rasmc.exceptions import RasmcError
+from rasmc.results import load_result
+from rasmc.robot import Robot
+from test_hardening import tiny_result, urdf
+
+SETTINGS = settings(
+    max_examples=80,
+    deadline=None,
+    derandomize=True,  # the same examples on every run: a failure is reproducible
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+
+BASE = urdf(
+    l1_visual='<visual><geometry><mesh filename="package://pkg/part.stl"/></geometry></visual>'
+    '<collision><geometry><cylinder radius="0.1" length="1"/></geometry></collision>'
+)
+ELEMENTS = list(ET.fromstring(BASE).iter())
+NASTY = [
+    "",
+    " ",
+    "nan",
+    "-nan",
+    "inf",
+    "-1",
+    "0",
+    "1e999",
+    "-1e-320",
+    "abc",
+    "0 0",
+    "0 0 0",
+    "1 2 3 4",
+    "0 0 1",
+    "../x",
+    "package://../x",
+    "/",
+    "base",
+    "l1",
+    "l2",
+    "j1",
+    "revolute",
+    "continuous",
+    "prismatic",
+    "fixed",
+    "floating",
+    "planar",
+    "ü",
+    "1,2,3",
+]
+values = st.one_of(
+    st.sampled_from(NASTY),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.text(max_size=8),
+)
+
+
+def _check_load(text: str) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # missing meshes warn; that is allowed
+        try:
+            robot = Robot.from_urdf(text)
+        except RasmcError:
+            return
+    # A valid object: its dynamics are finite at the reference posture.
+    q = robot.q_reference
+    M = robot.mass_matrix(q)
+    assert M.shape == (robot.nv, robot.nv)
+    assert np.all(np.isfinite(M)) and np.all(np.isfinite(robot.gravity(q)))
+
+
+@st.composite
+def mutated_urdfs(draw) -> str:
+    root = copy.deepcopy(ET.fromstring(BASE))
+    for _ in range(draw(st.integers(1, 3))):
+        elements = list(root.iter())
+        el = elements[draw(st.integers(0, len(elements) - 1))]
+        kind = draw(st.sampled_from(["attr", "new-attr", "delete", "duplicate", "rename"]))
+        if kind == "attr" and el.attrib:
+            el.set(draw(st.sampled_from(sorted(el.attrib))), draw(values))
+        elif kind == "new-attr":
+            el.set(
+                draw(st.sampled_from(["name", "type", "xyz", "rpy", "value", "link", "lower"])),
+                draw(values),
+            )
+        elif kind in ("delete", "duplicate") and el is not root:
+            parent = next(p for p in root.iter() if el in list(p))
+            if kind == "delete":
+                parent.remove(el)
+            else:
+                parent.append(copy.deepcopy(el))
+        elif kind == "rename" and el is not root:
+            el.tag = draw(st.sampled_from(["link", "joint", "inertial", "limit", "axis", "x"]))
+    return ET.tostring(root, encoding="unicode")
+
+
+@SETTINGS
+@given(mutated_urdfs())
+def test_mutated_urdf_gives_a_rasmc_error_or_a_valid_robot(text):
+    _check_load(text)
+
+
+@SETTINGS
+@given(st.integers(0, len(BASE)), st.integers(0, len(BASE)), st.text(max_size=12))
+def test_spliced_urdf_text_gives_a_rasmc_error_or_a_valid_robot(start, stop, insert):
+    start, stop = min(start, stop), max(start, stop)
+    _check_load(BASE[:start] + insert + BASE[stop:])
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    d = tmp_path_factory.mktemp("saved") / "r"
+    tiny_result().save(d)
+    return {name: (d / name).read_bytes() for name in ("result.npz", "scenario.json")}
+
+
+@SETTINGS
+@given(
+    st.sampled_from(["result.npz", "scenario.json"]),
+    st.sampled_from(["truncate", "flip", "overwrite"]),
+    st.floats(0.0, 1.0),
+    st.binary(min_size=1, max_size=16),
+)
+def test_damaged_result_files_give_a_rasmc_error_or_the_result(
+    tmp_path_factory, saved, name, how, where, junk
+):
+    d = tmp_path_factory.mktemp("damaged")
+    for n, data in saved.items():
+        (d / n).write_bytes(data)
+    data = bytearray(saved[name])
+    at = int(where * (len(data) - 1))
+    if how == "truncate":
+        data = data[:at]
+    elif how == "flip":
+        data[at] ^= 0xFF
+    else:
+        data[at : at + len(junk)] = junk
+    (d / name).write_bytes(bytes(data))
+    try:
+        res = load_result(d)
+    except RasmcError:
+        return
+    assert res.n_steps == res.q.shape[0] == len(res.t)
