@@ -694,10 +694,7 @@ def _without_floating_root(model: pin.Model, source: _Source):
     """The URDF's model without the free-flyer, with the per-joint data of ``model`` copied."""
     fixed = pin.buildModelFromXML(source.urdf_xml)
     dirs = list(source.package_dirs)
-    geoms = [
-        pin.buildGeomFromUrdfString(fixed, source.urdf_xml, kind, package_dirs=dirs)
-        for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
-    ]
+    geoms = _build_geometry(fixed, source.urdf_xml, dirs)  # a missing mesh keeps the rest
     for j in range(1, fixed.njoints):
         name = fixed.names[j]
         if not model.existJointName(name):
