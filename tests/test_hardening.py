@@ -429,12 +429,15 @@ def test_the_bad_urdfs_are_distinct():
     assert len(set(texts)) == len(texts) >= 50
 
 
-def test_urdfdom_diagnosis_reaches_the_message():
+def test_urdfdom_diagnosis_reaches_the_message(capfd):
     # A continuous joint's <limit> without velocity passes rasmc's checks (it is optional
     # there) but not urdfdom's: its own diagnosis, printed on the C stderr, is quoted.
     text = urdf(j1=_j1('<limit effort="1"/>', kind="continuous"))
     with pytest.raises(MalformedURDFError, match=r"urdfdom: joint \[j1\]: limit has no velocity"):
         Robot.from_urdf(text)
+    os.write(2, b"fd 2 is back\n")  # the capture restored the process's stderr
+    err = capfd.readouterr().err
+    assert err == "fd 2 is back\n"  # and urdfdom's lines did not leak to it
 
 
 def test_a_huge_chain_is_refused_with_the_memory_figure():
@@ -890,3 +893,53 @@ def test_every_error_here_is_a_rasmc_error():
         assert issubclass(cls, RasmcError)
     assert issubclass(OutputExistsError, FileExistsError)
     assert issubclass(ResultFolder, object)
+
+
+# ------------------------------------------------------------------ command line
+def _cli(capsys, *argv):
+    from rasmc.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_refuses_a_non_empty_out_then_overwrites_it_whole(capsys, tmp_path):
+    out = tmp_path / "o"
+    args = ("run", "paper_example1", "--out", str(out), "--duration", "0.02", "--no-figures", "-q")
+    assert _cli(capsys, *args)[0] == 0
+    (out / "old_panel.png").write_bytes(b"png")
+    code, _, err = _cli(capsys, *args)
+    assert code == 2 and "rasmc: error: the output folder" in err and "--overwrite" in err
+    assert "old_panel.png" in err and "Traceback" not in err
+    assert _cli(capsys, *args, "--overwrite")[0] == 0
+    assert not (out / "old_panel.png").exists()
+    assert load_result(out).n_steps == 21
+
+
+def test_cli_default_output_name_stays_under_out(capsys, tmp_path, monkeypatch):
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")
+    code, _, err = _cli(
+        capsys,
+        "run",
+        "paper_example1",
+        "--set",
+        "name=../../escaped",
+        "--duration",
+        "0.02",
+        "--no-figures",
+        "-q",
+    )
+    assert code == 0, err
+    assert load_result(tmp_path / "cwd" / "out" / "escaped").n_steps == 21
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cwd"]  # nothing above the cwd
+
+
+def test_cli_viz_on_a_corrupt_result_is_exit_2_naming_the_file(capsys, tmp_path):
+    d = tmp_path / "r"
+    tiny_result().save(d)
+    _npz_bytes_truncated(d)
+    code, _, err = _cli(capsys, "viz", str(d), "--html", str(tmp_path / "x.html"))
+    assert code == 2
+    assert "result.npz' is truncated or corrupt" in err and "Traceback" not in err
