@@ -512,7 +512,7 @@ def test_primitives_and_scaled_mesh_files(tmp_path, ur5):
       <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
         <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
     </robot>"""
-    robot = rasmc.load_robot(xml)
+    robot = rasmc.load_robot(xml, allow_paths=[Path(stl).parent])  # an absolute mesh path
     path = viz.export_html(robot, [0.0, 1.0], [[0.0], [0.5]], tmp_path / "shapes.html")
     objects = {
         c["path"].rsplit("/", 1)[1]: c["object"]
