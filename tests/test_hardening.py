@@ -88,6 +88,10 @@ def _j1(body: str, kind: str = "revolute") -> str:
     return f'type="{kind}"><parent link="base"/><child link="l1"/>{body}'
 
 
+def _geom(shape: str) -> str:
+    return f"<visual><geometry>{shape}</geometry></visual>"
+
+
 def _mesh(filename: str) -> str:
     return f'<visual><geometry><mesh filename="{filename}"/></geometry></visual>'
 
@@ -401,6 +405,68 @@ BAD_URDFS = [
         r"link 'l1': mesh 'https://example.org/a.stl' uses an unsupported scheme",
     ),
     (
+        "robot-without-name",
+        urdf().replace('<robot name="arm">', "<robot>"),
+        MalformedURDFError,
+        r"the <robot> element has no name",
+    ),
+    (
+        "inertia-missing-product",
+        urdf(
+            l1_inertial='<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1"/></inertial>'
+        ),
+        MalformedURDFError,
+        r"link 'l1' <inertia> has no 'ixy' attribute",
+    ),
+    (
+        "box-two-sizes",
+        urdf(l1_visual=_geom('<box size="1 1"/>')),
+        MalformedURDFError,
+        r"link 'l1' <visual> <box> size = '1 1' holds 2 numbers",
+    ),
+    (
+        "box-negative",
+        urdf(l1_visual=_geom('<box size="-1 1 1"/>')),
+        MalformedURDFError,
+        r"link 'l1' <visual> <box> needs size",
+    ),
+    (
+        "cylinder-without-length",
+        urdf(l1_visual=_geom('<cylinder radius="1"/>')),
+        MalformedURDFError,
+        r"link 'l1' <visual> <cylinder> has no 'length' attribute",
+    ),
+    (
+        "sphere-radius-word",
+        urdf(l1_visual=_geom('<sphere radius="big"/>')),
+        MalformedURDFError,
+        r"link 'l1' <visual> <sphere>: radius='big' is not a number",
+    ),
+    (
+        "mesh-scale-two",
+        urdf(l1_visual=_geom('<mesh filename="a.stl" scale="1 1"/>')),
+        MalformedURDFError,
+        r"link 'l1' <visual> <mesh> scale = '1 1' holds 2 numbers",
+    ),
+    (
+        "mesh-without-filename",
+        urdf(l1_visual=_geom("<mesh/>")),
+        MalformedURDFError,
+        r"link 'l1' <visual> <mesh> has no filename",
+    ),
+    (
+        "empty-geometry",
+        urdf(l1_visual=_geom("")),
+        MalformedURDFError,
+        r"link 'l1' <visual> has <geometry> empty",
+    ),
+    (
+        "unknown-shape",
+        urdf(l1_visual=_geom('<capsule radius="1" length="1"/>').replace("visual", "collision")),
+        MalformedURDFError,
+        r"link 'l1' <collision> has <geometry> \['capsule'\]",
+    ),
+    (
         "not-well-formed",
         '<robot name="x"><link name="a">',
         MalformedURDFError,
@@ -426,7 +492,7 @@ def test_bad_urdf_names_the_item(tmp_path, text, exc_type, pattern):
 
 def test_the_bad_urdfs_are_distinct():
     texts = [t for _, t, _, _ in BAD_URDFS]
-    assert len(set(texts)) == len(texts) >= 50
+    assert len(set(texts)) == len(texts) >= 60
 
 
 def test_urdfdom_diagnosis_reaches_the_message(capfd):

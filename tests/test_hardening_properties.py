@@ -73,12 +73,14 @@ values = st.one_of(
 
 
 def _check_load(text: str) -> None:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # missing meshes warn; that is allowed
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")  # missing meshes warn; that is allowed
         try:
             robot = Robot.from_urdf(text)
         except RasmcError:
             return
+    # What rasmc accepts, urdfdom reads whole: it dropped nothing with a complaint.
+    assert not [w for w in caught if "urdfdom reported" in str(w.message)]
     # A valid object: its dynamics are finite at the reference posture.
     q = robot.q_reference
     M = robot.mass_matrix(q)

@@ -192,6 +192,11 @@ class Robot:
                 + " Check that every joint names existing parent and child links, that each "
                 "<inertial> has <mass> and <inertia>, and that there is a single root link."
             ) from exc
+        if urdfdom_diagnosis(stderr):  # it parsed, but dropped something it could not read
+            warnings.warn(
+                f"{where}: urdfdom reported: {urdfdom_diagnosis(stderr)}",
+                stacklevel=2,
+            )
         try:
             geom_xml, _ = resolve_meshes(
                 root, None if path is None else Path(path).parent, package_dirs, allow_paths

@@ -187,8 +187,9 @@ def _check_link_inertial(link: ET.Element, name: str) -> None:
             f"{what}: <inertial> has no <inertia>; add <inertia ixx=... iyy=... izz=... "
             "ixy=... ixz=... iyz=.../> (kg·m² about the centre of mass)."
         )
+    # All six are required: urdfdom drops an <inertial> that lacks one, silently (mass too).
     c = {
-        k: _number(inertia_el, k, f"{what} <inertia>", required=False) or 0.0
+        k: _number(inertia_el, k, f"{what} <inertia>")
         for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
     }
     inertia = np.array(
@@ -228,6 +229,8 @@ def check_urdf(
         InertialError: an inertial is physically impossible.
         ModelTooLargeError: the model has more than ``max_dof`` degrees of freedom.
     """
+    if not root.get("name"):
+        raise MalformedURDFError('the <robot> element has no name; write <robot name="my_arm">.')
     links: dict[str, ET.Element] = {}
     for i, link in enumerate(root.findall("link")):
         name = link.get("name")
@@ -373,6 +376,7 @@ def check_urdf(
         for kind in ("visual", "collision"):
             for el in link.findall(kind):
                 _origin(el, f"link {name!r} <{kind}>")
+                _check_geometry(el, f"link {name!r} <{kind}>")
         if check_inertials:
             _check_link_inertial(link, name)
         else:
@@ -380,6 +384,36 @@ def check_urdf(
             mass_el = None if inertial is None else inertial.find("mass")
             if mass_el is not None:
                 _number(mass_el, "value", f"link {name!r} <mass>")
+
+
+def _check_geometry(el: ET.Element, what: str) -> None:
+    """A visual/collision ``<geometry>``: one known shape with finite, non-negative sizes.
+
+    urdfdom drops a visual it cannot parse without failing the load, so rasmc refuses it.
+    """
+    geometry = el.find("geometry")
+    shapes = [] if geometry is None else list(geometry)
+    if len(shapes) != 1 or shapes[0].tag not in ("box", "cylinder", "sphere", "mesh"):
+        found = [s.tag for s in shapes]
+        raise MalformedURDFError(
+            f"{what} has <geometry> {found or 'empty'}; it needs exactly one of <box>, "
+            "<cylinder>, <sphere> or <mesh>."
+        )
+    shape = shapes[0]
+    where = f"{what} <{shape.tag}>"
+    if shape.tag == "box":
+        size = _floats(shape.get("size"), 3, f"{where} size", (None,) * 3)
+        if shape.get("size") is None or np.any(size < 0):
+            raise MalformedURDFError(f'{where} needs size="x y z" with 3 numbers >= 0.')
+    elif shape.tag in ("cylinder", "sphere"):
+        for attr in ("radius", "length") if shape.tag == "cylinder" else ("radius",):
+            value = _number(shape, attr, where)
+            if value < 0:
+                raise MalformedURDFError(f"{where}: {attr}={value:g} is negative.")
+    else:
+        if not shape.get("filename"):
+            raise MalformedURDFError(f"{where} has no filename; give the mesh file's path.")
+        _floats(shape.get("scale"), 3, f"{where} scale", (1, 1, 1))
 
 
 # ------------------------------------------------------------------- meshes
