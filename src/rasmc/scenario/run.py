@@ -116,16 +116,19 @@ def _metrics(scenario: Scenario, result, controller, wall: float) -> dict:
             m["theta_hat_final"] = result.theta_hat[-1].tolist()
             m["theta_true"] = result.theta_true[-1].tolist()
             m["estimated"] = result.estimated_names
-    return m | {"completed": result.completed, "steps": result.n_steps, "wall_time_s": wall}
+    m |= {"completed": result.completed, "steps": result.n_steps, "wall_time_s": wall}
+    return m | {"run_id": result.run_id}  # shared with result.npz and scenario.json
 
 
-def _write_outputs(run: ScenarioRun, figures: bool) -> None:
-    d = run.out
-    if d is None:
-        return
+def _write_outputs(run: ScenarioRun, figures: bool, overwrite: bool = False) -> None:
+    """Write the folder as a whole: files go to a staging sibling that replaces ``run.out``."""
+    if run.out is not None:
+        run.result.save(run.out, overwrite=overwrite, extra=lambda d: _write_files(run, figures, d))
+
+
+def _write_files(run: ScenarioRun, figures: bool, d: Path) -> None:
     from rasmc.results import to_jsonable
 
-    d.mkdir(parents=True, exist_ok=True)
     (d / "metrics.json").write_text(json.dumps(to_jsonable(run.metrics), indent=2) + "\n")
     (d / "table.txt").write_text(run.table() + "\n")
     (d / "scenario.toml").write_text(run.scenario.to_toml(relative_to=d))
@@ -153,6 +156,7 @@ def run_scenario(
     progress: Callable[[float], None] | None = None,
     figures: bool | None = None,
     duration: float | None = None,
+    overwrite: bool = False,
 ) -> ScenarioRun:
     """Build and run a scenario; with ``out``, write its result folder.
 
@@ -167,32 +171,39 @@ def run_scenario(
         progress: Called with the fraction done (0..1), about every 1 % of the run.
         figures: Override ``outputs.figures``.
         duration: Override ``simulation.duration`` [s].
+        overwrite: Replace an existing non-empty ``out`` as a whole (else refused, before
+            the run starts).
 
     Returns:
         The :class:`ScenarioRun`.
 
     Raises:
         ScenarioError: the scenario is invalid.
+        OutputExistsError: ``out`` is not empty and ``overwrite`` is false.
+        OutputFolderError: ``out`` cannot be written (checked before the run).
         DivergenceError, SimulationInterrupted: the run stopped; ``.partial`` holds the
             result so far, already saved in ``out`` (with its metrics) when given.
     """
+    from rasmc.results import check_output_folder
+
     scenario = load_scenario(scenario)
     if duration is not None:
         scenario = scenario.with_overrides({"simulation.duration": duration})
     objects = scenario.build()
-    d = None if out is None else Path(out)
+    d = None if out is None else check_output_folder(out, overwrite)
     t0 = time.perf_counter()
     try:
-        result = objects.simulate(progress=progress, save_to=d)
+        result = objects.simulate(progress=progress)
     except SimulationError as exc:
         if exc.partial is not None and d is not None:
             wall = time.perf_counter() - t0
             metrics = _metrics(scenario, exc.partial, objects.controller, wall)
-            _write_outputs(ScenarioRun(scenario, exc.partial, metrics, d, wall), figures=False)
+            partial = ScenarioRun(scenario, exc.partial, metrics, d, wall)
+            _write_outputs(partial, figures=False, overwrite=overwrite)
         raise
     wall = time.perf_counter() - t0
     run = ScenarioRun(
         scenario, result, _metrics(scenario, result, objects.controller, wall), d, wall
     )
-    _write_outputs(run, scenario.outputs["figures"] if figures is None else figures)
+    _write_outputs(run, scenario.outputs["figures"] if figures is None else figures, overwrite)
     return run
