@@ -123,12 +123,12 @@ def parse_expression(expr: str) -> dict[str, float]:
 
 
 # ------------------------------------------------------------- the paper's two-link arm
-def paper_M(q) -> np.ndarray:
-    """The paper's inertia matrix (Section V)."""
+def paper_M(q, m2: float = M2) -> np.ndarray:
+    """The paper's inertia matrix (Section V); ``m2``: the point mass at the tip [kg]."""
     c2 = np.cos(q[1])
-    m11 = (M1 + M2) * R1**2 + M2 * R2**2 + 2 * M2 * R1 * R2 * c2
-    m12 = M2 * R2**2 + M2 * R1 * R2 * c2
-    m22 = M2 * R2**2
+    m11 = (M1 + m2) * R1**2 + m2 * R2**2 + 2 * m2 * R1 * R2 * c2
+    m12 = m2 * R2**2 + m2 * R1 * R2 * c2
+    m22 = m2 * R2**2
     return np.array([[m11, m12], [m12, m22]])
 
 

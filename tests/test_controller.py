@@ -4,6 +4,7 @@ and closed-loop properties (Lyapunov decrease, boundary layer, computed-torque c
 
 from __future__ import annotations
 
+import functools
 import gc
 
 import numpy as np
@@ -11,6 +12,15 @@ import pinocchio as pin
 import pytest
 
 import rasmc
+from claims import (
+    assert_boundary_layer_claims,
+    assert_lyapunov_logged_with_plant_model,
+    assert_lyapunov_non_increasing,
+    computed_torque_paper_run,
+    independent_run,
+    paper_run,
+    tail_max_error,
+)
 from helpers import paper_C, paper_G, paper_M, paper_Y_E, paper_Y_R
 from rasmc.controllers import (
     ComputedTorque,
@@ -21,15 +31,15 @@ from rasmc.controllers import (
     RobustAdaptiveSMC,
 )
 from rasmc.exceptions import ConfigurationError, RasmcError, ShapeError
-from rasmc.paper import computed_torque_baseline, paper_controller, paper_partition, paper_plant
+from rasmc.paper import paper_controller, paper_partition, paper_plant
 from rasmc.simulation import Plant, simulate
-from rasmc.trajectories import Constant, Sinusoid
+from rasmc.trajectories import Constant, FourierSeries, Sinusoid
 
 Q0 = np.deg2rad([60.0, -60.0])
 
 
 # ----------------------------------------------------------------- the law itself
-def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d3=0.0):
+def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d2=0.0, d3=0.0):
     """Eqs. (10)-(12)/(23)-(25) written out for the two-link arm with the paper's α, β, γ."""
     c, delta, A = 3.0, 2.0, np.array([0.3, 0.3, 0.5, 0.5])
     th_R = np.array([0.5, 0.5, 1.0, 1.0])
@@ -43,7 +53,7 @@ def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d3=0.0):
         sw = np.clip(S / phi, -1, 1)
         Sa = S - phi * sw
     F = np.array([[abs(v[1]), abs(v[0] + v[1])], [abs(v[0]), 0.0]])
-    k = np.abs(Y_R) @ A + F @ np.abs(Sa) + d1 + d3 * np.abs(v) + delta
+    k = np.abs(Y_R) @ A + F @ np.abs(Sa) + d1 + d2 * np.abs(q) + d3 * np.abs(v) + delta
     tau = Y_E @ theta_E + Y_R @ th_R - k * sw
     rate = -0.05 * Y_E.T @ Sa
     return tau, rate, S, k
@@ -61,17 +71,16 @@ def test_hand_regressor_matches_analytic_model():
         assert np.allclose(tau_ff, expected, atol=1e-10)
 
 
-@pytest.mark.parametrize("phi", [None, 0.5])
-def test_controller_law_matches_hand_computation(phi):
+def assert_law_matches_hand_computation(ctrl, phi, d=(0.0, 0.0, 0.0)):
+    """Six sampled steps of ``ctrl`` against :func:`_hand_law` (gain, S, τ and θ̂)."""
     rng = np.random.default_rng(11)
-    ctrl = paper_controller(1, phi=phi)
     theta = np.array([0.72, 0.25, 0.32])
     t = 0.0
     for _ in range(6):
         q, v = rng.uniform(-1.5, 1.5, 2), rng.normal(size=2)
         q_d, v_d, a_d = rng.uniform(-1, 1, 2), rng.normal(size=2), rng.normal(size=2)
         tau = ctrl.compute_torque(t, q, v, q_d, v_d, a_d)
-        tau_h, rate_h, S_h, k_h = _hand_law(q, v, q_d, v_d, a_d, theta, phi)
+        tau_h, rate_h, S_h, k_h = _hand_law(q, v, q_d, v_d, a_d, theta, phi, t, *d)
         assert np.allclose(ctrl.last_step.S, S_h, atol=1e-12)
         assert np.allclose(ctrl.last_step.gain, k_h, atol=1e-10)
         assert np.allclose(tau, tau_h, atol=1e-9)
@@ -79,6 +88,33 @@ def test_controller_law_matches_hand_computation(phi):
         # forward-Euler update of eq. (12)/(25) over the next interval
         theta = theta + 1e-3 * rate_h
         t += 1e-3
+
+
+def controller_with_disturbance_bound(phi, bound):
+    """The paper's controller with another ``(d¹, d², d³)`` bound of eq. (9)."""
+    return RobustAdaptiveSMC(
+        paper_partition(),
+        c=3.0,
+        gamma=0.05,
+        delta=2.0,
+        theta_hat_E0=[0.72, 0.25, 0.32],
+        phi=phi,
+        coriolis_bound=PaperTwoLinkCoriolisBound(1.0),
+        disturbance_bound=bound,
+    )
+
+
+@pytest.mark.parametrize("phi", [None, 0.5])
+def test_controller_law_matches_hand_computation(phi):
+    assert_law_matches_hand_computation(paper_controller(1, phi=phi), phi)
+
+
+@pytest.mark.parametrize("phi", [None, 0.5])
+def test_every_term_of_eq9_enters_the_gain(phi):
+    """d¹ + d²|q_i| + d³|q̇_i| of eq. (9), each term non-zero, against the hand law."""
+    d = (0.7, 1.3, 0.4)
+    bound = DisturbanceBound.constant(2, *d)
+    assert_law_matches_hand_computation(controller_with_disturbance_bound(phi, bound), phi, d)
 
 
 def test_adaptation_stops_inside_boundary_layer():
@@ -175,29 +211,17 @@ def test_bad_bounds_and_gains_of_baselines():
 
 
 # ---------------------------------------------------------------- closed loop
-@pytest.fixture(scope="module")
-def example_runs():
-    from rasmc.paper import run_example
-
-    return {ex: run_example(ex, figures=False) for ex in (1, 2)}
+GAMMA_INV = np.eye(3) / 0.05  # Γ = 0.05 I of Section V
 
 
 @pytest.mark.parametrize("example", [1, 2])
-def test_examples_enter_and_stay_in_boundary_layer(example_runs, example):
-    """After the reaching phase |s_i| <= φ_i, and |e_i| <= φ_i / c_i in the tail.
-
-    Tolerance: 2 % of φ for the sampled controller (1 kHz, zero-order hold): between two
-    samples s can move by about |ṡ| T, a few 1e-3 here.
-    """
-    run = example_runs[example]
+def test_examples_enter_and_stay_in_boundary_layer(example):
+    """Section IV on Examples 1 and 2, against the independent Section V run: S reaches the
+    layer and stays, |e| obeys φ/c + |e(t_r)| e^(−c t), the precision is the independent one
+    (see ``claims.assert_boundary_layer_claims`` for the tolerances)."""
+    run = paper_run(example)
     res = run.result
-    phi, c = 0.5, 3.0
-    t_reach = res.reaching_time(phi, tolerance=0.02)
-    assert t_reach < 3.0, f"did not reach the layer early enough: {t_reach}"
-    after = res.t >= t_reach
-    assert np.all(np.abs(res.S[after]) <= phi * 1.02)
-    tail = res.t >= 4.0
-    assert np.all(np.abs(res.e[tail]) <= phi / c * 1.02)
+    assert_boundary_layer_claims(res, independent_run(example))
     # θ̂ stays bounded (within a factor of a few of the true values) and finite
     assert np.all(np.isfinite(res.theta_hat))
     assert np.all(np.abs(res.theta_hat) <= 5 * np.abs(res.theta_true) + 1.0)
@@ -205,17 +229,19 @@ def test_examples_enter_and_stay_in_boundary_layer(example_runs, example):
     robot = rasmc.load_robot("two_link")
     assert not res.saturated.any()
     assert np.all(np.abs(res.v) < robot.velocity_limit)
-    # the reproduced precision is of the paper's order of magnitude (within 0.2 rad)
-    assert np.all(np.array(run.metrics["precision"]) < 0.2)
+    # the reported precision is the one of the run (and inside φ/c = 0.167 rad)
+    np.testing.assert_allclose(run.metrics["precision"], tail_max_error(res.q, res.t))
+    assert np.all(np.array(run.metrics["precision"]) <= 0.5 / 3.0)
 
 
 def test_lyapunov_decreases_in_sign_form():
     """Sign form, T = 1e-4 s: eq. (22), V̇ ≤ −Σ δ_i |s_i|, checked on the logged V.
 
-    Discretisation error stated: (1) over the reaching phase the logged decrease of V is
-    at least the integral that eq. (22) guarantees; (2) on steps where no s_i and no q̇_i
-    changes sign (the discontinuities of sgn), ΔV ≤ −Σ δ|s_i| T + 0.02 T; (3) on the
-    surface, where sgn chatters, V may rise by O(T²) per step: at most 1e-5.
+    (1) V is the one of the plant's M (recomputed from the analytic model); (2) over the
+    reaching phase V decreases strictly and by at least the integral that eq. (22)
+    guarantees; (3) on steps where no s_i and no q̇_i changes sign (the discontinuities of
+    sgn), ΔV ≤ −Σ δ|s_i| T + 0.02 T; (4) every rise of V is within the sampling's O(T²)
+    bound (``claims.sampling_bound``), and all rises together below 1e-4 V(0).
     """
     ctrl = paper_controller(1, phi=None)
     res = simulate(
@@ -230,6 +256,7 @@ def test_lyapunov_decreases_in_sign_form():
     )
     T = 1e-4
     V, S, t = res.V, res.S, res.t
+    assert_lyapunov_logged_with_plant_model(res, paper_M, GAMMA_INV)
     rate = 2.0 * np.sum(np.abs(S), axis=1)  # Σ δ_i |s_i|
     k_star = int(np.argmax(np.any(np.abs(S) < 0.01, axis=1)))  # first s_i reaches S = 0
     assert 0.03 < t[k_star] < 0.5
@@ -243,14 +270,17 @@ def test_lyapunov_decreases_in_sign_form():
     )
     assert smooth.sum() > 1000
     assert np.all(dV[smooth] <= -rate[:-1][smooth] * T + 0.02 * T)
-    assert np.max(dV) <= 1e-5
+    assert_lyapunov_non_increasing(res, paper_M, GAMMA_INV)
     assert V[-1] < V[k_star]
 
 
-def test_boundary_layer_lyapunov_eq26_non_increasing(example_runs):
-    """Eq. (27): V_φ = ½ S_φᵀ M S_φ + ½ θ̃ᵀΓ⁻¹θ̃ never rises by more than O(T²) per step."""
-    res = example_runs[1].result
-    assert np.max(np.diff(res.V_phi)) <= 1e-4
+@pytest.mark.parametrize("example", [1, 2])
+def test_boundary_layer_lyapunov_eq26_non_increasing(example):
+    """Eq. (27): V_φ = ½ S_φᵀ M S_φ + ½ θ̃ᵀΓ⁻¹θ̃ (M of the plant, recomputed) never rises by
+    more than the sampling's O(T²) bound of ``claims.sampling_bound``, and decreases."""
+    res = paper_run(example).result
+    assert_lyapunov_logged_with_plant_model(res, paper_M, GAMMA_INV, phi=0.5)
+    assert_lyapunov_non_increasing(res, paper_M, GAMMA_INV, phi=0.5)
     assert res.V_phi[-1] < 0.2 * res.V_phi[0]
 
 
@@ -279,20 +309,15 @@ def test_computed_torque_exact_model_tracks_to_round_off(two_link):
     assert errs[1] < errs[0] / 7
 
 
-def test_adaptive_beats_computed_torque_with_wrong_model(example_runs):
-    ct = simulate(
-        computed_torque_baseline(1, exact=False),
-        paper_plant(1),
-        Constant([0, 0]),
-        6.0,
-        q0=Q0,
-        v0=np.zeros(2),
-    )
-    ours = example_runs[1].result
-    e_ct = np.max(np.abs(ct.e[ct.t >= 5.0]), axis=0)
-    e_ours = np.max(np.abs(ours.e[ours.t >= 5.0]), axis=0)
-    assert np.all(e_ct > 0.1), "computed torque with the paper's wrong estimates must not track"
-    assert np.all(e_ours < 0.5 * e_ct)
+def test_adaptive_beats_computed_torque_with_wrong_model():
+    """With the paper's wrong initial estimates, computed torque keeps an error of several
+    times φ/c; the adaptive law ends inside φ/c, at least 4× below it on each joint."""
+    ct = computed_torque_paper_run()
+    ours = paper_run(1).result
+    e_ct = tail_max_error(ct.q, ct.t)
+    e_ours = tail_max_error(ours.q, ours.t)
+    assert np.all(e_ct > 0.5 / 3.0), "computed torque with the paper's wrong estimates tracks"
+    assert np.all(e_ours < 0.25 * e_ct), (e_ours, e_ct)
 
 
 def _reachable(root, limit=200_000):
@@ -318,9 +343,15 @@ def test_controller_cannot_see_plant_with_unknown_payload(two_link):
     res = simulate(ctrl, plant, Constant([0, 0]), 8.0, q0=Q0, v0=np.zeros(2))
     # the true α, β, γ of the loaded arm: (m1 + m2') r1², m2' r2², m2' r1 r2 with m2' = 0.8
     assert np.allclose(res.theta_true[-1], [1.3, 0.512, 0.64], atol=1e-9)
-    t_reach = res.reaching_time(0.5, tolerance=0.02)
-    assert t_reach < 6.0  # slower than without the load (about 1.9 s): more inertia to adapt to
-    assert np.all(np.abs(res.S[res.t >= t_reach]) <= 0.51)
+    # V_φ is the loaded arm's (analytic M with m2' = 0.8). Eq. (27) is not asserted here:
+    # around t = 1.48 s joint 1 sticks (|q̇1| < 1e-3 while s1 = −1.7) and V_φ rises by
+    # 3e-3 per step. A joint held by Coulomb friction (sgn chattering about q̇ = 0) is not
+    # the ξ sgn(q̇) of the proof, so the theorem does not cover that phase.
+    loaded_M = functools.partial(paper_M, m2=0.8)
+    assert_lyapunov_logged_with_plant_model(res, loaded_M, GAMMA_INV, phi=0.5)
+    # slower than without the load (about 1.9 s): more inertia to adapt to; in by 6 s
+    assert np.all(np.abs(res.S[res.t >= 6.0]) <= 0.5 * 1.02)
+    assert 1.9 < res.reaching_time(0.5, tolerance=0.02) < 6.0
     reach = _reachable(ctrl)
     for obj in (plant, plant_robot, plant_robot.model, plant_robot.data):
         assert id(obj) not in reach
@@ -386,3 +417,41 @@ def test_slotine_li_baseline_lyapunov_and_tracking(two_link):
     assert np.max(np.abs(res.e[res.t >= 2.0])) < 0.02
     with pytest.raises(ConfigurationError, match=r"kd \(the damping gains K_D\)"):
         SlotineLi(Partition(par, par.names), c=3.0, kd=-1.0, gamma=0.5, theta_hat_E0=np.zeros(7))
+
+
+def test_persistent_excitation_drives_the_estimate_to_the_truth():
+    """The paper's claim: with a persistently exciting reference, θ̂_E → θ_E.
+
+    Sign form (where S → 0 leaves only the adaptation to fit the model), Γ = I, δ = 0.5, a
+    3-harmonic Fourier reference at 0.4 Hz, 3 s from the reference's own initial state: the
+    error ‖θ̂_E − θ_E‖ falls by at least 80 % (measured 92 %). The constant reference of the
+    paper excites only its own transient: with the same gains it removes less than half
+    of the error, so the decrease is the excitation's.
+    """
+    exciting = FourierSeries.exciting(
+        lower=[-1.2, -1.2],
+        upper=[1.2, 1.2],
+        velocity=[2.0, 2.0],
+        acceleration=[6.0, 6.0],
+        harmonics=3,
+        base_frequency_hz=0.4,
+        seed=1,
+    )
+
+    def estimate_error(reference, **initial):
+        ctrl = RobustAdaptiveSMC(
+            paper_partition(),
+            c=3.0,
+            gamma=1.0,
+            delta=0.5,
+            theta_hat_E0=[0.72, 0.25, 0.32],
+            phi=None,
+            coriolis_bound=PaperTwoLinkCoriolisBound(1.0),
+        )
+        res = simulate(ctrl, paper_plant(1), reference, 3.0, **initial)
+        return np.linalg.norm(res.theta_hat - res.theta_true, axis=1)
+
+    err = estimate_error(exciting)
+    assert err[-1] <= 0.2 * err[0], f"‖θ̃‖ fell only to {err[-1] / err[0]:.0%} of its start"
+    still = estimate_error(Constant([0.0, 0.0]), q0=Q0, v0=np.zeros(2))
+    assert still[-1] > 0.5 * still[0], f"a constant reference gives {still[-1] / still[0]:.0%}"

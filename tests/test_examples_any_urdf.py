@@ -8,12 +8,21 @@ layer is checked as |s_i| <= 1.05 phi_i after the reaching phase.
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import rasmc
+from claims import (
+    assert_lyapunov_logged_with_plant_model,
+    assert_lyapunov_non_increasing,
+    assert_plant_applies_the_saturated_torque,
+    pinocchio_accel,
+)
+from conftest import PANDA_FINGERS
 from rasmc.controllers import ComputedTorque
 from rasmc.examples import kinova_pick_and_drop, panda_fourier, run_comparison, ur5_pick_and_place
 from rasmc.exceptions import TrajectoryLimitError
+from rasmc.payload import Payload, attach_payload
 from rasmc.results import SimulationResult
 from rasmc.simulation import Plant, simulate
 from rasmc.trajectories import Constant, MinimumJerk, check_limits
@@ -53,14 +62,29 @@ def test_panda_unknown_payload():
 
 
 def test_panda_with_unknown_friction_keeps_eq27():
-    """With friction too, eq. (27) holds: V_φ never rises by more than the sampling's O(T²).
+    """With friction too, eq. (27) holds: V_φ, recomputed with the loaded plant's own M
+    (``pinocchio.crba`` on the plant's model), never rises by more than the sampling's
+    bound (``claims.sampling_bound``, the Coulomb flips included with the plant's ξ = 0.6).
 
     The layer itself may be left again after a first entry: the theorem bounds
     V_φ = ½ S_φᵀ M S_φ + ½ θ̃ᵀ Γ⁻¹ θ̃, and while θ̂_E moves one term pays for the other.
     """
     ex = panda_fourier(duration=2.5)
     res = ex.results["rasmc"]
-    assert np.max(np.diff(res.V_phi)) < 1e-4
+    nominal = rasmc.load_robot("panda", locked_joints=PANDA_FINGERS)
+    payload = Payload.from_dict(ex.settings["payload"])
+    plant = attach_payload(nominal.with_friction(damping=0.3, friction=0.6), payload)
+    assert plant.mass_matrix(res.q[-1])[6, 6] > nominal.mass_matrix(res.q[-1])[6, 6] + 1e-3
+    data = plant.model.createData()
+
+    def plant_M(q):
+        M = pin.crba(plant.model, data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    gamma_inv = np.eye(res.theta_hat.shape[1]) / ex.settings["gains"]["gamma"]
+    phi = np.asarray(ex.settings["gains"]["phi"])
+    assert_lyapunov_logged_with_plant_model(res, plant_M, gamma_inv, phi=phi)
+    assert_lyapunov_non_increasing(res, plant_M, gamma_inv, phi=phi, coulomb=0.6)
     assert res.V_phi[-1] < res.V_phi[0]
     assert ex.max_error("computed_torque") > 3.0 * ex.max_error("rasmc")
 
@@ -78,7 +102,8 @@ def test_kinova_continuous_joints_pick_and_drop():
             if jm.nq == 2:
                 norms = np.linalg.norm(res.q[:, jm.idx_q : jm.idx_q + 2], axis=1)
                 np.testing.assert_allclose(norms, 1.0, atol=1e-9)
-    assert ex.max_error("computed_torque") > ex.max_error("rasmc")
+    # the README's margin (0.98 vs 0.031 rad): computed torque at least 10× worse
+    assert ex.max_error("computed_torque") > 10.0 * ex.max_error("rasmc")
 
 
 def test_tiny_effort_limits_saturate_and_are_recorded():
@@ -94,8 +119,10 @@ def test_tiny_effort_limits_saturate_and_are_recorded():
         substeps=1,
     )
     assert res.saturated.any() and res.metrics()["saturated_samples"] > 0
-    assert np.all(np.abs(res.tau_applied) <= 0.5 + 1e-12)
     assert np.any(np.abs(res.tau) > 0.5)
+    # the plant moved under the clipped torque (replayed with pinocchio.aba directly)
+    accel = pinocchio_accel(plant_robot.model)
+    assert_plant_applies_the_saturated_torque(res, accel, 0.5, substeps=1, period=1e-3)
     free = simulate(ComputedTorque(nominal), Plant(nominal, saturate=False), Constant(q0), 0.05)
     assert not free.saturated.any()
 

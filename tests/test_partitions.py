@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import rasmc
+from claims import assert_bounds_cover
 from helpers import parse_expression, random_states, rnea_plus_friction
 from rasmc.exceptions import ConfigurationError, UnknownParameterError
 from rasmc.parameters import base_parameters
@@ -102,10 +103,14 @@ def test_errors(base):
 
 
 def test_any_urdf_panda_locked_and_kinova():
+    """The bounds A of the default split are real: a plant inside them (heavier robust links,
+    more friction) passes ``bounds_hold``, one outside does not (``claims.assert_bounds_cover``).
+    """
     for robot in (
         rasmc.load_robot("panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]),
         rasmc.load_robot("kinova"),
     ):
-        part = estimate_links(robot, robot.end_effector_frame() and -1)
+        part = estimate_links(robot, -1)
         assert part.n_estimated > 0 and part.n_robust > 0
         assert np.all(part.bounds_hold(robot))
+        assert_bounds_cover(part, robot)

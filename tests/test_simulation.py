@@ -9,6 +9,11 @@ import pinocchio as pin
 import pytest
 
 import rasmc
+from claims import (
+    assert_measurement_noise,
+    assert_plant_applies_the_saturated_torque,
+    section5_accel,
+)
 from rasmc.controllers import ComputedTorque, Controller
 from rasmc.disturbances import (
     ConstantDisturbance,
@@ -52,11 +57,24 @@ def test_each_row_is_what_the_controller_saw_and_did(short_run):
         assert np.allclose(ctrl.last_step.S, res.S[k], atol=1e-12)
 
 
-def test_logged_disturbance_is_the_paper_example2(short_run):
-    res = short_run
-    expected = 0.5 * np.sin(0.25 * res.t)[:, None] + np.where(res.t[:, None] >= 3.0, 0.5 * res.v, 0)
+def test_logged_disturbance_is_the_paper_example2():
+    """Both branches of Example 2's d: ζ = 0 before 3 s and 0.5 after (run to 3.5 s)."""
+    robot = rasmc.load_robot("two_link")
+    res = simulate(
+        ComputedTorque(robot, kp=9.0, kd=6.0),
+        paper_plant(2),
+        Constant([0, 0]),
+        3.5,
+        q0=Q0,
+        v0=[0, 0],
+        control_period=5e-3,
+        substeps=2,
+    )
+    after = res.t >= 3.0
+    assert after.sum() > 50 and np.abs(res.v[after]).max() > 1e-3
+    expected = 0.5 * np.sin(0.25 * res.t)[:, None] + np.where(after[:, None], 0.5 * res.v, 0)
     assert np.allclose(res.disturbance, expected, atol=1e-14)
-    assert res.n_steps == 1001 and res.t[-1] == pytest.approx(1.0)
+    assert res.n_steps == 701 and res.t[-1] == pytest.approx(3.5)
 
 
 def test_result_save_load_round_trip(short_run, tmp_path):
@@ -178,14 +196,27 @@ def test_interrupt_keeps_partial_result(tmp_path):
     assert np.array_equal(saved.tau, info.value.partial.tau)
 
 
-def test_saturation_is_applied_and_recorded():
-    robot = rasmc.load_robot("two_link")
-    weak = robot.copy()
+def saturating_run(saturate: bool = True):
+    """Example 1's controller on an arm whose effort limit is 5 N·m (0.5 s)."""
+    weak = rasmc.load_robot("two_link").copy()
     weak.model.effortLimit = np.array([5.0, 5.0])
-    res = simulate(paper_controller(1), Plant(weak), Constant([0, 0]), 0.5, q0=Q0, v0=[0, 0])
-    assert np.any(res.saturated)
+    plant = Plant(weak, saturate=saturate)
+    return simulate(paper_controller(1), plant, Constant([0, 0]), 0.5, q0=Q0, v0=[0, 0])
+
+
+def test_saturation_is_applied_and_recorded():
+    """The plant moves under clip(τ, ±5): each logged step, replayed from its logged state
+    with the logged tau_applied through an independent RK4 on the analytic model, lands on
+    the next logged state."""
+    res = saturating_run()
+    assert res.saturated.sum() > 50
     assert np.all(np.abs(res.tau_applied) <= 5.0 + 1e-12)
-    assert np.array_equal(res.saturated, np.abs(res.tau) > 5.0)
+    np.testing.assert_array_equal(res.saturated, np.abs(res.tau) > 5.0)
+
+    def accel(t, q, v, tau):
+        return section5_accel(1, q, v, tau, t)
+
+    assert_plant_applies_the_saturated_torque(res, accel, 5.0, substeps=10, period=1e-3)
 
 
 def test_position_limit_crossing_is_recorded():
@@ -225,9 +256,9 @@ def test_measurement_noise_is_seeded():
         for s in (7, 7, 8)
     ]
     assert np.array_equal(runs[0].q_measured, runs[1].q_measured)
+    assert np.array_equal(runs[0].v_measured, runs[1].v_measured)
     assert not np.array_equal(runs[0].q_measured, runs[2].q_measured)
-    noise = runs[0].q_measured - runs[0].q
-    assert 0.5e-3 < noise.std() < 2e-3
+    assert_measurement_noise(runs[0], 1e-3, 1e-2)
 
 
 def test_disturbance_models_and_round_trip():
