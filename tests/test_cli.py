@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
 import pytest
 
+from claims import independent_run, tail_max_error
 from rasmc import cli
 from rasmc.cli import main
 from rasmc.results import load_result
@@ -198,7 +200,16 @@ def test_paper_prints_the_table(capsys, tmp_path):
         capsys, "paper", "--example", "2", "--out", str(out), "--duration", "0.3", "--no-figures"
     )
     assert code == 0, err
-    assert "paper" in stdout and "rasmc" in stdout and "q2" in stdout and "0.120" in stdout
+    assert "paper" in stdout and "rasmc" in stdout
+    # each joint's row: the paper's figure, then this run's precision, which must be the one
+    # of the independent Section V implementation over the run's last sixth (0.25–0.3 s)
+    ref = independent_run(2, 0.3)
+    expected = tail_max_error(ref["q"], ref["t"], window=(0.25, 0.3))
+    for i, paper_value in enumerate((0.058, 0.120)):
+        row = re.search(rf"^q{i + 1}\s+([0-9.]+)\s+([0-9.]+)\s*$", stdout, flags=re.M)
+        assert row, stdout
+        assert float(row.group(1)) == paper_value
+        assert float(row.group(2)) == pytest.approx(expected[i], abs=5e-4 + 1e-12)
     assert {"result.npz", "metrics.json", "table.txt"} <= {p.name for p in out.iterdir()}
 
 

@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from claims import computed_torque_paper_run, independent_run, tail_max_error
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -44,12 +47,25 @@ def test_readme_python_example_runs(tmp_path):
     assert max(errors) == pytest.approx(claimed, abs=5e-4)
 
 
-def test_readme_results_table_matches_a_fresh_run():
-    from rasmc.paper import run_example
+def test_readme_results_table_matches_the_independent_implementation():
+    """The README's rasmc precision is the one of Section V re-implemented from the paper
+    alone (tests/claims.py), rounded to the README's three decimals; rasmc's own run is
+    checked against that implementation sample by sample in test_paper_independent.py."""
+    from rasmc.paper import PAPER_PRECISION
 
     for example in (1, 2):
         row = re.search(rf"\| Example {example} \(.*?\)\s*\|(.*)\|", README).group(1)
         paper_q1, paper_q2, ours_q1, ours_q2 = (float(x) for x in row.split("|"))
-        run = run_example(example, figures=False)
-        assert run.metrics["paper_precision"] == [paper_q1, paper_q2]
-        assert run.metrics["precision"] == pytest.approx([ours_q1, ours_q2], abs=5e-4)
+        assert (paper_q1, paper_q2) == PAPER_PRECISION[example]
+        ref = independent_run(example)
+        np.testing.assert_allclose(
+            [ours_q1, ours_q2], tail_max_error(ref["q"], ref["t"]), atol=5e-4 + 1e-12
+        )
+
+
+def test_readme_computed_torque_figures_match_a_fresh_run():
+    """ "Computed torque with the paper's initial estimates keeps an error of a / b rad"."""
+    found = re.search(r"keeps an error of\s+([0-9.]+) / ([0-9.]+) rad", README)
+    claimed = [float(found.group(1)), float(found.group(2))]
+    ct = computed_torque_paper_run()
+    np.testing.assert_allclose(claimed, tail_max_error(ct.q, ct.t), atol=5e-3 + 1e-12)
