@@ -33,3 +33,12 @@ def test_the_scalar_plant_is_the_analytic_model():
             rhs = tau + d - paper_C(q, v) @ v - paper_G(q) - paper_F(v)
             expected = np.linalg.solve(paper_M(q), rhs)
             np.testing.assert_allclose(section5_accel(example, q, v, tau, t), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("example", [1, 2])
+def test_first_half_second_matches_the_independent_implementation(example):
+    """The same comparison over 0.4 s (fast: the mutation-testing subset runs it)."""
+    from rasmc.paper import run_example
+
+    ours = run_example(example, figures=False, duration=0.4).result
+    assert_matches_independent(ours, independent_run(example, 0.4))
