@@ -39,7 +39,7 @@ Q0 = np.deg2rad([60.0, -60.0])
 
 
 # ----------------------------------------------------------------- the law itself
-def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d2=0.0, d3=0.0):
+def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d2=0.0, d3=0.0, coriolis=None):
     """Eqs. (10)-(12)/(23)-(25) written out for the two-link arm with the paper's α, β, γ."""
     c, delta, A = 3.0, 2.0, np.array([0.3, 0.3, 0.5, 0.5])
     th_R = np.array([0.5, 0.5, 1.0, 1.0])
@@ -53,6 +53,8 @@ def _hand_law(q, v, q_d, v_d, a_d, theta_E, phi, t=0.0, d1=0.0, d2=0.0, d3=0.0):
         sw = np.clip(S / phi, -1, 1)
         Sa = S - phi * sw
     F = np.array([[abs(v[1]), abs(v[0] + v[1])], [abs(v[0]), 0.0]])
+    if coriolis is not None:
+        F = coriolis(q, v)
     k = np.abs(Y_R) @ A + F @ np.abs(Sa) + d1 + d2 * np.abs(q) + d3 * np.abs(v) + delta
     tau = Y_E @ theta_E + Y_R @ th_R - k * sw
     rate = -0.05 * Y_E.T @ Sa
@@ -71,7 +73,7 @@ def test_hand_regressor_matches_analytic_model():
         assert np.allclose(tau_ff, expected, atol=1e-10)
 
 
-def assert_law_matches_hand_computation(ctrl, phi, d=(0.0, 0.0, 0.0)):
+def assert_law_matches_hand_computation(ctrl, phi, d=(0.0, 0.0, 0.0), coriolis=None):
     """Six sampled steps of ``ctrl`` against :func:`_hand_law` (gain, S, τ and θ̂)."""
     rng = np.random.default_rng(11)
     theta = np.array([0.72, 0.25, 0.32])
@@ -80,8 +82,9 @@ def assert_law_matches_hand_computation(ctrl, phi, d=(0.0, 0.0, 0.0)):
         q, v = rng.uniform(-1.5, 1.5, 2), rng.normal(size=2)
         q_d, v_d, a_d = rng.uniform(-1, 1, 2), rng.normal(size=2), rng.normal(size=2)
         tau = ctrl.compute_torque(t, q, v, q_d, v_d, a_d)
-        tau_h, rate_h, S_h, k_h = _hand_law(q, v, q_d, v_d, a_d, theta, phi, t, *d)
+        tau_h, rate_h, S_h, k_h = _hand_law(q, v, q_d, v_d, a_d, theta, phi, t, *d, coriolis)
         assert np.allclose(ctrl.last_step.S, S_h, atol=1e-12)
+        assert np.array_equal(ctrl.last_step.tau, tau)
         assert np.allclose(ctrl.last_step.gain, k_h, atol=1e-10)
         assert np.allclose(tau, tau_h, atol=1e-9)
         assert np.allclose(ctrl.last_step.theta_hat, theta, atol=1e-12)
@@ -115,6 +118,51 @@ def test_every_term_of_eq9_enters_the_gain(phi):
     d = (0.7, 1.3, 0.4)
     bound = DisturbanceBound.constant(2, *d)
     assert_law_matches_hand_computation(controller_with_disturbance_bound(phi, bound), phi, d)
+
+
+@pytest.mark.parametrize("phi", [None, 0.5])
+def test_nominal_coriolis_bound_enters_the_gain(two_link, phi):
+    """The general default f = 1.5 |Ĉ(q, v)| of eq. (21), with the paper's analytic C."""
+    ctrl = RobustAdaptiveSMC(
+        paper_partition(),
+        c=3.0,
+        gamma=0.05,
+        delta=2.0,
+        theta_hat_E0=[0.72, 0.25, 0.32],
+        phi=phi,
+        coriolis_bound=NominalCoriolisBound(two_link, margin=0.5),
+    )
+
+    def coriolis(q, v):
+        return 1.5 * np.abs(paper_C(q, v))
+
+    assert_law_matches_hand_computation(ctrl, phi, coriolis=coriolis)
+
+
+def test_eq9_uses_joint_coordinates_on_continuous_joints():
+    """On continuous joints (nq = 4, nv = 2) the d²|q_i| term takes the joint angle."""
+    from rasmc.partitions import estimate_links
+
+    robot = rasmc.load_robot("double_pendulum_continuous")
+    part = estimate_links(robot, -1)
+
+    def gain(bound, angles, v):
+        ctrl = RobustAdaptiveSMC(
+            part,
+            c=3.0,
+            gamma=0.05,
+            delta=1.0,
+            theta_hat_E0=np.zeros(part.n_estimated),
+            phi=0.5,
+            disturbance_bound=bound,
+        )
+        q = pin.integrate(robot.model, pin.neutral(robot.model), angles)
+        ctrl.compute_torque(0.0, q, v, np.zeros(2), np.zeros(2), np.zeros(2))
+        return ctrl.last_step.gain
+
+    angles, v = np.array([2.5, -2.0]), np.array([0.3, -0.4])
+    extra = gain(DisturbanceBound.constant(2, 0.0, 1.3, 0.0), angles, v) - gain(None, angles, v)
+    np.testing.assert_allclose(extra, 1.3 * np.abs(angles), atol=1e-12)
 
 
 def test_adaptation_stops_inside_boundary_layer():

@@ -12,11 +12,13 @@ import rasmc
 from claims import (
     assert_measurement_noise,
     assert_plant_applies_the_saturated_torque,
+    replay_error,
     section5_accel,
 )
 from rasmc.controllers import ComputedTorque, Controller
 from rasmc.disturbances import (
     ConstantDisturbance,
+    Disturbance,
     MultisineDisturbance,
     SinusoidalDisturbance,
     ViscousDisturbance,
@@ -217,6 +219,31 @@ def test_saturation_is_applied_and_recorded():
         return section5_accel(1, q, v, tau, t)
 
     assert_plant_applies_the_saturated_torque(res, accel, 5.0, substeps=10, period=1e-3)
+
+
+class _Spring(Disturbance):
+    """A position-dependent input disturbance d = −K q (K = 2 N·m/rad)."""
+
+    nv = 2
+
+    def __call__(self, t, q, v):
+        return -2.0 * np.asarray(q)
+
+    def to_dict(self):
+        return {"type": "spring"}
+
+
+def test_position_dependent_disturbance_acts_on_the_plant():
+    """The plant feels d(t, q, v) at each RK4 stage: replayed with the analytic model plus
+    −K q, every logged step lands on the next."""
+    plant = Plant(rasmc.load_robot("two_link"), disturbance=_Spring())
+    res = simulate(paper_controller(1), plant, Constant([0, 0]), 0.3, q0=Q0, v0=[0, 0])
+    np.testing.assert_allclose(res.disturbance, -2.0 * res.q, atol=1e-15)
+
+    def accel(t, q, v, tau):
+        return section5_accel(1, q, v, tau - 2.0 * q, t)
+
+    assert replay_error(res, accel, substeps=10, control_period=1e-3) < 1e-9
 
 
 def test_position_limit_crossing_is_recorded():
