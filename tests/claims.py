@@ -101,6 +101,18 @@ def rk4_hold(accel: Callable, t: float, q, v, tau, h: float, n: int):
     return q, v
 
 
+def euler_hold(accel: Callable, t: float, q, v, tau, h: float, n: int, semi: bool = False):
+    """``n`` explicit (or, ``semi``, semi-implicit) Euler steps with ``τ`` held."""
+    for i in range(n):
+        a = accel(t + i * h, q, v, tau)
+        if semi:
+            v = v + h * a
+            q = q + h * v
+        else:
+            q, v = q + h * v, v + h * a
+    return q, v
+
+
 def _independent_run(example: int, duration: float, T: float = 1e-3, sub: int = 10) -> dict:
     n = int(round(duration / T)) + 1
     q, v = Q0.copy(), np.zeros(2)
@@ -285,15 +297,22 @@ def assert_lyapunov_non_increasing(
     assert rises <= total * V[0], f"V rises by {rises:.3g} in total; V(0) = {V[0]:.3g}"
 
 
-def replay_error(res, accel: Callable, substeps: int, control_period: float) -> float:
+def replay_error(
+    res, accel: Callable, substeps: int, control_period: float, integrator: str = "rk4"
+) -> float:
     """Largest ``|q − q_replay|`` when each step is replayed from the logged state with the
-    logged ``tau_applied`` held, by :func:`rk4_hold` on ``accel(t, q, v, τ)``.
+    logged ``tau_applied`` held, by :func:`rk4_hold` (or :func:`euler_hold` for
+    ``"euler"`` / ``"semi_implicit_euler"``) on ``accel(t, q, v, τ)``.
 
     For ``nq == nv`` only (vector configurations)."""
     h = control_period / substeps
     worst = 0.0
     for k in range(res.n_steps - 1):
-        q, v = rk4_hold(accel, res.t[k], res.q[k], res.v[k], res.tau_applied[k], h, substeps)
+        args = (accel, res.t[k], res.q[k], res.v[k], res.tau_applied[k], h, substeps)
+        if integrator == "rk4":
+            q, v = rk4_hold(*args)
+        else:
+            q, v = euler_hold(*args, semi=integrator == "semi_implicit_euler")
         worst = max(worst, float(np.max(np.abs(q - res.q[k + 1]))))
         worst = max(worst, float(np.max(np.abs(v - res.v[k + 1]))) * control_period)
     return worst

@@ -15,6 +15,7 @@ from claims import (
     replay_error,
     section5_accel,
 )
+from helpers import COULOMB, VISCOUS, paper_C, paper_G, paper_M
 from rasmc.controllers import ComputedTorque, Controller
 from rasmc.disturbances import (
     ConstantDisturbance,
@@ -244,6 +245,42 @@ def test_position_dependent_disturbance_acts_on_the_plant():
         return section5_accel(1, q, v, tau - 2.0 * q, t)
 
     assert replay_error(res, accel, substeps=10, control_period=1e-3) < 1e-9
+
+
+@pytest.mark.parametrize("integrator", ["euler", "semi_implicit_euler"])
+def test_euler_integrators_are_the_stated_schemes(integrator):
+    """``integrator="euler"``: q += h v, v += h a(q, v); semi-implicit: v first, then q with
+    the new v. Replayed step by step with the analytic model."""
+    res = simulate(
+        paper_controller(1),
+        paper_plant(1),
+        Constant([0, 0]),
+        0.2,
+        q0=Q0,
+        v0=[0, 0],
+        substeps=4,
+        integrator=integrator,
+    )
+
+    def accel(t, q, v, tau):
+        return section5_accel(1, q, v, tau, t)
+
+    assert replay_error(res, accel, 4, 1e-3, integrator) < 1e-10
+    other = "euler" if integrator != "euler" else "semi_implicit_euler"
+    assert replay_error(res, accel, 4, 1e-3, other) > 1e-8  # the two schemes differ
+
+
+def test_coulomb_smoothing_is_tanh_in_the_plant():
+    """``Plant(coulomb_smoothing=ε)``: the plant's Coulomb torque is ξ tanh(q̇/ε)."""
+    eps = 0.05
+    plant = Plant(rasmc.load_robot("two_link"), coulomb_smoothing=eps)
+    res = simulate(paper_controller(1), plant, Constant([0, 0]), 0.3, q0=Q0, v0=[0, 0])
+
+    def accel(t, q, v, tau):
+        friction = VISCOUS * v + COULOMB * np.tanh(v / eps)
+        return np.linalg.solve(paper_M(q), tau - paper_C(q, v) @ v - paper_G(q) - friction)
+
+    assert replay_error(res, accel, 10, 1e-3) < 1e-9
 
 
 def test_position_limit_crossing_is_recorded():
