@@ -250,10 +250,11 @@ def test_position_dependent_disturbance_acts_on_the_plant():
 @pytest.mark.parametrize("integrator", ["euler", "semi_implicit_euler"])
 def test_euler_integrators_are_the_stated_schemes(integrator):
     """``integrator="euler"``: q += h v, v += h a(q, v); semi-implicit: v first, then q with
-    the new v. Replayed step by step with the analytic model."""
+    the new v. Replayed step by step with the analytic model (Example 2's plant: its
+    disturbance depends on t)."""
     res = simulate(
-        paper_controller(1),
-        paper_plant(1),
+        paper_controller(2),
+        paper_plant(2),
         Constant([0, 0]),
         0.2,
         q0=Q0,
@@ -263,7 +264,7 @@ def test_euler_integrators_are_the_stated_schemes(integrator):
     )
 
     def accel(t, q, v, tau):
-        return section5_accel(1, q, v, tau, t)
+        return section5_accel(2, q, v, tau, t)
 
     assert replay_error(res, accel, 4, 1e-3, integrator) < 1e-10
     other = "euler" if integrator != "euler" else "semi_implicit_euler"
