@@ -10,7 +10,7 @@
 # Without arguments: the functions of the law, the adaptation, the plant step and the regressor
 # (CORE below); `scripts/mutation.sh 'rasmc.simulation.x_simulate__mutmut_*'` runs the loop's
 # bookkeeping too (620 mutants, mostly logging: too slow for this budget, see docs/TESTING.md).
-# Needs: pip install mutmut (3.x). Writes mutants/ (git-ignored) and prints the survivors.
+# Needs: pip install -e ".[mutation]" (mutmut 3.x). Writes mutants/ (git-ignored) and prints the survivors.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY="${PYTHON:-python}"
