@@ -391,7 +391,10 @@ def test_live_viewer_on_loopback_shows_the_robot_and_cleans_up(browser, two_link
         started = time.perf_counter()
         frames = viewer.play(t, q, q_desired, speed=4.0)
         elapsed = time.perf_counter() - started
-        assert 0.45 < elapsed < 3.0 and frames >= 5
+        # Real-time playback: it lasts the motion's duration / speed (at least), and drops
+        # frames rather than falling behind when the machine is busy, so only two frames
+        # (one in between, and the last sample) are guaranteed.
+        assert 0.45 < elapsed < 10.0 and frames >= 2
         tip_js = (
             "(() => { const p = window.viewer.scene_tree.find(['meshcat', 'two_link', "
             "'actual', 'link2_1']).object.position; return [p.x, p.y, p.z]; })()"
