@@ -157,3 +157,7 @@ class ResultFormatError(RasmcError, ValueError):
 
 class VisualizationError(RasmcError, RuntimeError):
     """The viewer could not be started or fed."""
+
+
+class GainDesignError(ConfigurationError):
+    """Gains (designed or given) that break a limit of the sampled loop or the actuators."""

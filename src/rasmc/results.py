@@ -150,6 +150,16 @@ class SimulationResult:
         }
         return out
 
+    def health(self, **kwargs):
+        """The verdict on this run (:func:`rasmc.health.assess`; keyword arguments go there).
+
+        ``result.health().ok`` is false when the run diverged, saturation dominated, the
+        final error is far above the design's precision, or S never reached the layer.
+        """
+        from rasmc.health import assess
+
+        return assess(self, **kwargs)
+
     def reaching_time(self, phi: np.ndarray, tolerance: float = 0.0) -> float:
         """First time after which every ``|s_i| ≤ φ_i (1 + tolerance)`` holds to the end."""
         phi = np.broadcast_to(np.asarray(phi, float), (self.S.shape[1],))

@@ -18,6 +18,7 @@ is ``rnea`` and ``forward_dynamics`` is ``aba``. Both include the URDF/SRDF arma
 from __future__ import annotations
 
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,9 +39,15 @@ from rasmc.exceptions import (
     URDFNotFoundError,
 )
 
-__all__ = ["Robot", "example_robot_names"]
+__all__ = ["GripperLockedNotice", "Robot", "example_robot_names", "gripper_joints"]
+
+
+class GripperLockedNotice(UserWarning):
+    """Notice that gripper joints were locked by default (filter it to silence it)."""
+
 
 _FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
+_GRIPPER_WORDS = ("finger", "gripper", "knuckle", "jaw")
 
 
 def example_robot_names() -> list[str]:
@@ -61,6 +68,7 @@ class _Source:
     package_dirs: tuple[str, ...]
     locked_joints: tuple[str, ...] = ()
     fix_base: bool = False
+    lock_grippers: bool = True
 
 
 class Robot:
@@ -123,6 +131,7 @@ class Robot:
         q_locked: np.ndarray | None = None,
         fix_base: bool = False,
         name: str | None = None,
+        lock_grippers: bool = True,
     ) -> Robot:
         """Load a robot from a URDF file path or a URDF XML string.
 
@@ -136,6 +145,9 @@ class Robot:
                 joints are held. Default: the neutral configuration.
             fix_base: Accept a URDF whose root is a floating joint by locking it.
             name: Name of the robot. Default: the URDF's ``<robot name>``.
+            lock_grippers: Lock the gripper and finger joints (:func:`gripper_joints`) at
+                the reference posture, with a one-line :class:`GripperLockedNotice`.
+                ``False`` keeps them.
 
         Raises:
             URDFNotFoundError: ``source`` is a path that does not exist.
@@ -184,6 +196,7 @@ class Robot:
             package_dirs,
             tuple(locked_joints),
             fix_base,
+            lock_grippers,
         )
         return cls._finish(
             model,
@@ -205,11 +218,13 @@ class Robot:
         locked_joints: Sequence[str] = (),
         q_locked: np.ndarray | None = None,
         fix_base: bool = False,
+        lock_grippers: bool = True,
     ) -> Robot:
         """Load a robot shipped by ``example-robot-data`` (e.g. ``"ur5"``, ``"panda"``).
 
         The package's loader is used as is, so SRDF data (reference posture, rotor inertia
-        and gear ratio folded into the armature) is kept.
+        and gear ratio folded into the armature) is kept. Gripper and finger joints are
+        locked unless ``lock_grippers=False`` (see :meth:`from_urdf`).
 
         Raises:
             UnknownRobotError: ``name`` is not one of :func:`example_robot_names`; the
@@ -241,6 +256,7 @@ class Robot:
             package_dirs,
             tuple(locked_joints),
             fix_base,
+            lock_grippers,
         )
         return cls._finish(
             wrapper.model,
@@ -273,6 +289,17 @@ class Robot:
             if not fix_base:
                 _check_fixed_base(model, name)
             lock_ids.append(1)
+        locked_joints = list(locked_joints)
+        if source is not None and source.lock_grippers:
+            extra = [j for j in gripper_joints(model) if j not in locked_joints]
+            if extra:
+                warnings.warn(
+                    f"rasmc: {name!r}: locked the gripper joints {extra} at the reference "
+                    "posture (lock_grippers=False keeps them).",
+                    GripperLockedNotice,
+                    stacklevel=4,
+                )
+                locked_joints += extra
         for jn in locked_joints:
             if not model.existJointName(jn):
                 movable = [model.names[j] for j in range(1, model.njoints)]
@@ -534,10 +561,33 @@ class Robot:
         return self.model.getFrameId(name)
 
     def end_effector_frame(self) -> str:
-        """A sensible default tool frame: the last frame attached to the deepest joint."""
+        """A sensible default tool frame: the last frame attached to the deepest joint.
+
+        Frames of a gripper (names with ``finger`` or ``gripper``) are passed over when the
+        deepest joint carries another frame, so that e.g. Kinova's tool is its
+        ``..._end_effector`` and not a finger tip.
+        """
         deepest = max(self._joint_ids, key=lambda j: (len(self.model.supports[j]), j))
         names = [f.name for f in self.model.frames if f.parentJoint == deepest]
+        arm = [n for n in names if not _is_gripper_name(n)]
+        names = arm or names
         return names[-1] if names else self.model.frames[-1].name
+
+    @property
+    def reference_coordinates(self) -> np.ndarray:
+        """The reference posture in joint coordinates, shape ``(nv,)`` (add offsets to it)."""
+        return self.coordinates(self.q_reference)
+
+    def mid_range(self) -> np.ndarray:
+        """A posture that exists on every robot, in joint coordinates, shape ``(nv,)``.
+
+        The middle of each joint's position range; the reference posture for a joint
+        without limits (e.g. a continuous joint).
+        """
+        lo, hi = self.coordinate_limits()
+        ref = self.reference_coordinates
+        limited = np.isfinite(lo) & np.isfinite(hi)
+        return np.where(limited, 0.5 * (np.where(limited, lo, 0) + np.where(limited, hi, 0)), ref)
 
     def spec(self) -> dict:
         """A JSON-serialisable description from which :func:`rasmc.load_robot` rebuilds it.
@@ -553,6 +603,8 @@ class Robot:
             "locked_joints": list(src.locked_joints),
             "fix_base": src.fix_base,
         }
+        if not src.lock_grippers:
+            out["lock_grippers"] = False
         if src.kind == "file":
             out["robot"] = _portable_path(src.urdf_path)
         elif src.kind == "xml":
@@ -578,6 +630,31 @@ class Robot:
         if x.shape != (n,):
             raise ShapeError(f"{what} has shape {x.shape}; {self.name!r} needs shape ({n},).")
         return x
+
+
+def _is_gripper_name(name: str) -> bool:
+    low = name.lower()
+    return any(w in low for w in _GRIPPER_WORDS)
+
+
+def gripper_joints(model: pin.Model) -> list[str]:
+    """Movable joints of a gripper: named like one, or carried by the arm's last joint.
+
+    The arm's chain runs from the root to the deepest joint whose name is not a gripper's
+    (``finger``, ``gripper``, ``knuckle``, ``jaw``). A gripper joint is named like one, or
+    sits beyond that chain's last joint (a hand's joints). Other branches (a head, a
+    second arm, wheels) are not grippers and stay free.
+    """
+    movable = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
+    arm = [j for j in movable if not _is_gripper_name(model.names[j])]
+    if not arm:
+        return []
+    deepest = max(arm, key=lambda j: (len(model.supports[j]), j))
+    return [
+        model.names[j]
+        for j in movable
+        if _is_gripper_name(model.names[j]) or (j != deepest and deepest in model.supports[j])
+    ]
 
 
 def _read_urdf(source) -> tuple[str, str | None]:

@@ -63,6 +63,7 @@ def robot_from_spec(spec: dict) -> Robot:
     kwargs = {
         "locked_joints": tuple(spec.get("locked_joints", ())),
         "fix_base": bool(spec.get("fix_base", False)),
+        "lock_grippers": bool(spec.get("lock_grippers", True)),
     }
     if spec.get("urdf_xml"):
         return Robot.from_urdf(spec["urdf_xml"], **kwargs)

@@ -50,9 +50,11 @@ a number, broadcast to every joint, or a list of ``nv`` numbers)::
     q = [0.0, 0.0]                 # (FourierSeries.exciting's keys); constant without q
                                    # holds the robot's reference posture
 
-    [controller]
-    type = "rasmc"                 # rasmc | computed_torque
+    [controller]                   # no c, gamma, delta, phi: all designed from the model
+    type = "rasmc"                 # rasmc | computed_torque  (rasmc.design.design)
     form = "boundary_layer"        # boundary_layer (needs phi) | sign (no phi)
+    precision = 0.01               # designed gains: target |e_i| [rad]
+    check_gains = false            # given gains: true refuses those beyond the sampled limits
     c = 3.0                        # C_s > 0 [1/s]
     gamma = 0.05                   # Γ: number, list of L, or an L×L SPD matrix
     delta = 2.0                    # δ > 0 [N·m]
@@ -187,6 +189,8 @@ _RASMC_KEYS = (
     "adapt",
     "coriolis_bound",
     "disturbance_bound",
+    "precision",
+    "check_gains",
 )
 _CT_KEYS = ("type", "kp", "kd", "include_friction", "model", "theta_hat_E0")
 _CORIOLIS_KEYS = {"nominal": ("margin", "floor"), "paper_two_link": ("eta_bar",), "zero": ()}
@@ -609,12 +613,28 @@ def _check_controller(d: Any) -> dict:
         return out
     form = _string("controller.form", d.get("form", "boundary_layer"), ("boundary_layer", "sign"))
     out["form"] = form
+    out["designed"] = form == "boundary_layer" and not any(
+        k in d for k in ("c", "gamma", "delta", "phi")
+    )
+    if "precision" in d:
+        out["precision"] = _number("controller.precision", d["precision"], "positive")
+    if "check_gains" in d:
+        out["check_gains"] = _boolean("controller.check_gains", d["check_gains"])
+    if out["designed"]:
+        out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
+        if "adapt" in d:
+            out["adapt"] = _boolean("controller.adapt", d["adapt"])
+        for key in ("c", "gamma", "delta"):
+            out.pop(key, None)
+        d = {k: v for k, v in d.items() if k not in ("theta_hat_E0", "adapt")}
     for key in ("c", "delta"):
         if key in d:
             out[key] = _vector(f"controller.{key}", d[key], "positive")
     if "gamma" in d:
         out["gamma"] = _check_gamma(d["gamma"])
-    if form == "boundary_layer":
+    if out["designed"]:
+        pass
+    elif form == "boundary_layer":
         if d.get("phi") is None:
             raise ScenarioError(
                 "controller.phi",
@@ -628,9 +648,10 @@ def _check_controller(d: Any) -> dict:
             "must not be given when controller.form = 'sign'; remove it, or set "
             "form = 'boundary_layer'",
         )
-    out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
-    if "adapt" in d:
-        out["adapt"] = _boolean("controller.adapt", d["adapt"])
+    if not out["designed"]:
+        out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
+        if "adapt" in d:
+            out["adapt"] = _boolean("controller.adapt", d["adapt"])
     if d.get("coriolis_bound") is not None:
         cb = _table("controller.coriolis_bound", d["coriolis_bound"])
         ctype = _string(
@@ -1212,6 +1233,7 @@ class _Builder:
         plant = self.plant(robot)
         reference = self.reference(robot)
         partition = self.partition(robot)
+        self._reference = reference
         controller = self.controller(robot, partition)
         kwargs = self.simulate_kwargs(robot)
         return ScenarioObjects(
@@ -1480,6 +1502,8 @@ class _Builder:
             for name, value in zip(order, theta, strict=True):
                 full[par.index(name)] = value
             return ComputedTorque.from_parameters(par, full, kp=kp, kd=kd)
+        if c.get("designed"):
+            return self.designed_controller(robot, partition)
         L = partition.n_estimated
         c_gain = _sized("controller.c", _thaw(c["c"]), nv, "positive")
         delta = _sized("controller.delta", _thaw(c["delta"]), nv, "positive")
@@ -1535,10 +1559,57 @@ class _Builder:
                 coriolis_bound=bound,
                 disturbance_bound=dist_bound,
                 adapt=c["adapt"],
+                reference=getattr(self, "_reference", None),
+                duration=self.sc.simulation["duration"],
+                control_period=self.sc.simulation["control_period"],
+                check_gains="raise" if c.get("check_gains", False) else "warn",
             )
         except RasmcError as exc:
             key = "controller.gamma" if "Gamma" in str(exc) else "controller"
             raise ScenarioError(key, str(exc)) from None
+
+    def designed_controller(self, robot, partition):
+        """The paper's law with every gain from :func:`rasmc.design.design`."""
+        from rasmc.controllers import DisturbanceBound, NominalCoriolisBound, RobustAdaptiveSMC
+
+        c = self.sc.controller
+        nv = robot.nv
+        segments = [
+            (
+                seg["t_start"],
+                *[
+                    _sized(f"controller.disturbance_bound[{i}].{k}", _thaw(seg[k]), nv, "nonneg")
+                    for k in ("d1", "d2", "d3")
+                ],
+            )
+            for i, seg in enumerate(c["disturbance_bound"])
+        ]
+        cb = c.get("coriolis_bound")
+        bound = None
+        if cb is not None and cb["type"] == "nominal":
+            bound = NominalCoriolisBound(
+                robot, margin=cb.get("margin", 0.5), floor=cb.get("floor", 0.0)
+            )
+        elif cb is not None:
+            raise ScenarioError(
+                "controller.coriolis_bound.type",
+                "must be 'nominal' when the gains are designed (leave the table out for the "
+                "designed bound)",
+            )
+        try:
+            return RobustAdaptiveSMC(
+                partition,
+                theta_hat_E0=self._theta_E0(robot, partition, c),
+                coriolis_bound=bound,
+                disturbance_bound=DisturbanceBound(segments, nv) if segments else None,
+                adapt=c.get("adapt", True),
+                reference=self._reference,
+                duration=self.sc.simulation["duration"],
+                control_period=self.sc.simulation["control_period"],
+                precision=c.get("precision"),
+            )
+        except RasmcError as exc:
+            raise ScenarioError("controller", str(exc)) from None
 
     @staticmethod
     def _theta_E0(robot, partition, c) -> np.ndarray:

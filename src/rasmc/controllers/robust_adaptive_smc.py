@@ -27,7 +27,7 @@ from rasmc._validation import as_vector
 from rasmc.controllers.adaptive import AdaptiveController
 from rasmc.controllers.base import ControlStep
 from rasmc.controllers.bounds import CoriolisBound, DisturbanceBound, NominalCoriolisBound
-from rasmc.exceptions import ShapeError
+from rasmc.exceptions import ConfigurationError, ShapeError
 from rasmc.parameters import Partition
 
 __all__ = ["RobustAdaptiveSMC", "sat"]
@@ -54,6 +54,19 @@ class RobustAdaptiveSMC(AdaptiveController):
             nominal robot with margin 0.5 (see its guarantee).
         disturbance_bound: ``(d¹, d², d³)`` of eq. (9). Default: zero.
         adapt: Set ``False`` to freeze ``θ̂_E`` (robust, non-adaptive variant).
+        reference: The reference the run follows; used to design missing gains and to
+            check given ones. Default: the robot's reference posture, at rest.
+        duration: How long the reference is followed [s] (for the design/check).
+        control_period: The sampling period ``T`` the run uses [s].
+        precision: Target ``|e_i|`` [rad] of the design (:func:`rasmc.design.design`).
+        check_gains: For given gains: ``"warn"`` (default), ``"raise"``/``True``
+            (:class:`~rasmc.exceptions.GainDesignError` naming the joint, the limit and
+            the value) or ``False``.
+
+    With none of ``c``, ``gamma``, ``delta`` and ``phi`` given, every gain is designed
+    from the nominal model by :func:`rasmc.design.design` (boundary-layer form) and kept in
+    :attr:`design`, whose ``table()`` gives the reasons. ``theta_hat_E0`` defaults to the
+    nominal values.
     """
 
     name = "rasmc"
@@ -62,15 +75,58 @@ class RobustAdaptiveSMC(AdaptiveController):
         self,
         partition: Partition,
         *,
-        c,
-        gamma,
-        delta,
-        theta_hat_E0: Sequence[float] | np.ndarray,
+        c=None,
+        gamma=None,
+        delta=None,
+        theta_hat_E0: Sequence[float] | np.ndarray | None = None,
         phi=None,
         coriolis_bound: CoriolisBound | None = None,
         disturbance_bound: DisturbanceBound | None = None,
         adapt: bool = True,
+        reference=None,
+        duration: float | None = None,
+        control_period: float = 1e-3,
+        precision: float | None = None,
+        check_gains: bool | str = "warn",
     ) -> None:
+        given = [k for k, x in (("c", c), ("gamma", gamma), ("delta", delta)) if x is not None]
+        if theta_hat_E0 is None:
+            theta_hat_E0 = partition.true_values(
+                partition.parameterization.regressor.robot, check=False
+            )[0]
+        self.design = None
+        if not given and phi is None:
+            from rasmc.design import design
+
+            robot0 = partition.parameterization.regressor.robot
+            if reference is None:
+                from rasmc.trajectories import Constant
+
+                reference = Constant(robot0.reference_coordinates)
+            self.design = design(
+                partition,
+                reference,
+                duration=duration,
+                control_period=control_period,
+                precision=precision,
+                theta_hat_E0=theta_hat_E0,
+            )
+            c, gamma, delta, phi = (
+                self.design.c,
+                self.design.gamma,
+                self.design.delta,
+                self.design.phi,
+            )
+            if coriolis_bound is None:
+                coriolis_bound = NominalCoriolisBound(
+                    robot0, margin=self.design.coriolis_margin, floor=self.design.coriolis_floor
+                )
+        elif len(given) < 3:
+            missing = sorted({"c", "gamma", "delta"} - set(given))
+            raise ConfigurationError(
+                f"Give all of c, gamma and delta, or none (then they are designed from the "
+                f"model, with phi): {', '.join(missing)} missing."
+            )
         super().__init__(partition, c=c, gamma=gamma, theta_hat_E0=theta_hat_E0, adapt=adapt)
         robot, n = self.robot, self.robot.nv
         self.delta = as_vector(delta, n, "delta (the margins of eq. (21))", sign="positive")
@@ -84,6 +140,22 @@ class RobustAdaptiveSMC(AdaptiveController):
             raise ShapeError(
                 f"The disturbance bound is for {self.disturbance_bound.nv} joints; "
                 f"the robot has {n}."
+            )
+        self.gain_limits = []
+        if self.design is None and check_gains and self.phi is not None:
+            from rasmc.design import check_gains as _check
+
+            action = check_gains if isinstance(check_gains, str) else "raise"
+            self.gain_limits = _check(
+                partition,
+                c=self.c,
+                phi=self.phi,
+                delta=self.delta,
+                gamma=self.gamma,
+                reference=reference,
+                duration=duration,
+                control_period=control_period,
+                action=action,
             )
 
     @property
@@ -131,6 +203,7 @@ class RobustAdaptiveSMC(AdaptiveController):
             "partition": self.partition.to_dict(),
             "coriolis_bound": self.coriolis_bound.to_dict(),
             "disturbance_bound": self.disturbance_bound.to_dict(),
+            "designed": self.design is not None,
         }
 
     def __repr__(self) -> str:

@@ -1,0 +1,583 @@
+r"""Gains of the paper's law designed from the nominal model, with the reasons.
+
+:func:`design` turns a partition, a reference, the control period and the URDF's effort
+limits into every gain of eqs. (8), (21), (23)–(25): ``c``, ``φ``, ``δ`` per joint and ``Γ``
+per estimated parameter. Each gain comes with the limit that decided it and its margin, and
+the result prints as a table (:meth:`GainDesign.table`). ``docs/DESIGN.md`` §4 derives the
+bounds; in short, with ``T`` the control period and the reference sampled at ``t_n``:
+
+.. math::
+
+    m_i &= \min_n 1/(\hat M^{-1}(q_d(t_n)))_{ii}
+        && \text{apparent inertia of joint } i \\
+    d_i = k_i/φ_i &\le ρ_L\, b_i\,(1 + \coth(b_i T / 2 m_i))
+        \;(\to ρ_L\, 2 m_i/T \text{ as } b_i \to 0)
+        && \text{sampled layer, (23)–(24)} \\
+    T\,λ_{\max}(Γ^{½} Y_E^T D^{-1} Y_E Γ^{½}) &\le ρ_Γ < 1 \text{ along } q_d
+        && \text{sampled adaptation, (25)} \\
+    |e_i| &\lesssim φ_i / c_i && \text{Section IV}
+
+with ``b_i`` the nominal viscous friction, ``D = diag(d)`` and ``Y_E = Y_E(q_d, v_d, a_d)``.
+The torque the law will demand, ``τ̂ = Y(q_d, v_d, a_d) θ̂ + k`` (nominal inverse dynamics
+plus the switching gain of eq. (21)), is compared with the effort limits.
+
+:func:`check_gains` applies the same limits to gains a user gave.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rasmc.exceptions import ConfigurationError, GainDesignError
+from rasmc.parameters import Partition
+
+__all__ = [
+    "DEFAULT_BANDWIDTH",
+    "DEFAULT_PRECISION",
+    "GainDesign",
+    "Limit",
+    "check_gains",
+    "design",
+    "sampled_slope_limit",
+    "sampling_envelope",
+]
+
+#: Default target precision |e_i| [rad]: the layer is sized for it (φ_i = c_i · precision).
+DEFAULT_PRECISION = 0.01
+#: Default bandwidth of the layer's loop on s_i, d_i / m_i [1/s] (capped by the sampling).
+DEFAULT_BANDWIDTH = 100.0
+#: Fraction of the sampled-layer limit used by default (ρ_L).
+LAYER_FRACTION = 0.5
+#: Fraction of the sampled-adaptation limit used by default (ρ_Γ, < 1).
+ADAPTATION_FRACTION = 0.5
+#: Smallest (Y_E^T D^-1 Y_E)_jj used for Γ_jj, relative to the largest (caps Γ spread).
+GAMMA_SPREAD = 1e-3
+
+
+@dataclass(frozen=True)
+class Limit:
+    """One limit the design checked: what, on which joint/parameter, value, bound and margin.
+
+    Attributes:
+        name: The limit (``"sampled layer"``, ``"sampled adaptation"``, ``"effort"``, ...).
+        where: The joint (or parameter, or ``"all"``) it is about.
+        value: The designed (or given) quantity.
+        bound: The limit it must stay below.
+        t: The time along the reference where it is tightest [s] (``nan`` if none).
+        note: A short explanation with the equation number.
+    """
+
+    name: str
+    where: str
+    value: float
+    bound: float
+    t: float = float("nan")
+    note: str = ""
+
+    @property
+    def margin(self) -> float:
+        """``bound / value`` (> 1 holds, < 1 is exceeded; ``inf`` for a zero value)."""
+        if self.value == 0:
+            return math.inf
+        return float(self.bound / self.value)
+
+    @property
+    def ok(self) -> bool:
+        """Whether the value is within its bound."""
+        return bool(self.value <= self.bound * (1 + 1e-9))
+
+    def message(self) -> str:
+        """One line: the joint, the limit, the value, the bound and when."""
+        when = "" if math.isnan(self.t) else f" at t = {self.t:.3g} s"
+        state = "within" if self.ok else "EXCEEDS"
+        return (
+            f"{self.name} on {self.where}{when}: {self.value:.4g} {state} the limit "
+            f"{self.bound:.4g} (margin {self.margin:.3g}); {self.note}"
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "where": self.where,
+            "value": float(self.value),
+            "bound": float(self.bound),
+            "t": None if math.isnan(self.t) else float(self.t),
+            "margin": self.margin,
+            "ok": self.ok,
+            "note": self.note,
+        }
+
+
+@dataclass
+class GainDesign:
+    """Gains of the paper's law and the limits that decided them.
+
+    Attributes:
+        c: ``C_s`` per joint [1/s] (eq. (8)).
+        phi: Boundary-layer thickness per joint [rad/s] (eqs. (23)–(25)).
+        delta: Margins ``δ_i`` of eq. (21) [N·m].
+        gamma: Diagonal of ``Γ`` per estimated parameter (eq. (25)).
+        coriolis_margin: Margin of the :class:`~rasmc.controllers.NominalCoriolisBound`.
+        coriolis_floor: Its floor [N·m·s].
+        joints: Joint names.
+        estimated: Estimated parameter names.
+        inertia: Apparent inertia ``m_i`` per joint (smallest along the reference).
+        slope: Layer slope ``d_i = δ_i/φ_i`` [N·m·s/rad].
+        slope_limit: Its sampled limit ``b_i(1 + coth(b_i T/2m_i))``.
+        precision: Predicted ``φ_i / c_i`` per joint [rad].
+        target_precision: The precision asked for [rad].
+        control_period: ``T`` [s].
+        limits: Every :class:`Limit` checked.
+    """
+
+    c: np.ndarray
+    phi: np.ndarray
+    delta: np.ndarray
+    gamma: np.ndarray
+    coriolis_margin: float
+    coriolis_floor: float
+    joints: list[str]
+    estimated: list[str]
+    inertia: np.ndarray
+    slope: np.ndarray
+    slope_limit: np.ndarray
+    precision: np.ndarray
+    target_precision: float
+    control_period: float
+    limits: list[Limit] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """Whether every limit holds."""
+        return all(lim.ok for lim in self.limits)
+
+    @property
+    def violations(self) -> list[Limit]:
+        """The limits that do not hold."""
+        return [lim for lim in self.limits if not lim.ok]
+
+    def gains(self) -> dict:
+        """The keyword arguments of :class:`~rasmc.controllers.RobustAdaptiveSMC`."""
+        return {"c": self.c, "phi": self.phi, "delta": self.delta, "gamma": self.gamma}
+
+    def raise_if_failed(self) -> None:
+        """Raise :class:`GainDesignError` naming every limit that does not hold."""
+        bad = self.violations
+        if bad:
+            raise GainDesignError(
+                "The gain design cannot meet every limit:\n  "
+                + "\n  ".join(lim.message() for lim in bad)
+            )
+
+    def table(self) -> str:
+        """The gains per joint, Γ's range, and every limit with its margin, as text."""
+        lines = [
+            f"Gain design at T = {self.control_period * 1e3:g} ms, target precision "
+            f"{self.target_precision:g} rad",
+            f"{'joint':<24}{'c [1/s]':>9}{'phi':>10}{'delta':>10}{'m_i':>10}"
+            f"{'d_i=k/phi':>11}{'limit':>10}{'phi/c':>9}",
+        ]
+        for i, j in enumerate(self.joints):
+            lines.append(
+                f"{j[:23]:<24}{self.c[i]:>9.3g}{self.phi[i]:>10.3g}{self.delta[i]:>10.3g}"
+                f"{self.inertia[i]:>10.3g}{self.slope[i]:>11.3g}{self.slope_limit[i]:>10.3g}"
+                f"{self.precision[i]:>9.3g}"
+            )
+        if self.gamma.size:
+            k_lo, k_hi = int(np.argmin(self.gamma)), int(np.argmax(self.gamma))
+            lines.append(
+                f"Gamma (diagonal, {self.gamma.size} parameters): "
+                f"{self.gamma[k_lo]:.3g} ({self.estimated[k_lo]}) .. "
+                f"{self.gamma[k_hi]:.3g} ({self.estimated[k_hi]})"
+            )
+        lines.append(
+            f"Coriolis bound: (1 + {self.coriolis_margin:g})|C| + {self.coriolis_floor:g}·|v|"
+        )
+        lines.append(f"{'limit':<20}{'where':<24}{'value':>11}{'bound':>11}{'margin':>8}  t [s]")
+        for lim in self.limits:
+            t = "" if math.isnan(lim.t) else f"{lim.t:.3g}"
+            flag = "" if lim.ok else "  <-- exceeded"
+            lines.append(
+                f"{lim.name:<20}{lim.where[:23]:<24}{lim.value:>11.4g}{lim.bound:>11.4g}"
+                f"{min(lim.margin, 999.0):>8.3g}  {t}{flag}"
+            )
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable: the gains, the inputs and every limit."""
+        return {
+            "c": self.c.tolist(),
+            "phi": self.phi.tolist(),
+            "delta": self.delta.tolist(),
+            "gamma": self.gamma.tolist(),
+            "coriolis_margin": self.coriolis_margin,
+            "coriolis_floor": self.coriolis_floor,
+            "joints": list(self.joints),
+            "precision": self.precision.tolist(),
+            "target_precision": self.target_precision,
+            "control_period": self.control_period,
+            "ok": self.ok,
+            "limits": [lim.to_dict() for lim in self.limits],
+        }
+
+    def __str__(self) -> str:
+        return self.table()
+
+
+def sampled_slope_limit(m, b, T: float) -> np.ndarray:
+    """Largest stable layer slope ``k/φ`` of a joint sampled at ``T`` (DESIGN.md §4.1).
+
+    ``b (1 + coth(b T / 2m))``; for ``b → 0`` this is ``2 m / T``. ``m`` is the apparent
+    inertia and ``b`` the viscous friction the controller compensates.
+    """
+    m = np.asarray(m, float)
+    b = np.asarray(b, float)
+    x = b * T / (2.0 * m)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        damped = b * (1.0 + 1.0 / np.tanh(np.maximum(x, 1e-300)))
+    # series of b coth(x) = 2m/T + b x/3 for small x: use it where it is more accurate
+    small = 2.0 * m / T + b + b * x / 3.0
+    return np.where(x < 1e-4, small, damped)
+
+
+def _reference_samples(reference, duration, samples: int):
+    ts = np.linspace(0.0, float(duration), max(int(samples), 2))
+    return ts, reference.sample(ts)
+
+
+def sampling_envelope(partition: Partition, reference, duration: float, samples: int = 120):
+    """Apparent inertia and regressors along the sampled reference.
+
+    Returns:
+        ``(ts, m, m_t, Ys)``: times ``(N,)``; the smallest ``1/(M̂⁻¹)_ii`` per joint
+        ``(nv,)`` and when it occurs; and ``[(q, Y_E, Y_R, tau_nominal), ...]`` per sample.
+    """
+    robot = partition.parameterization.regressor.robot
+    ts, s = _reference_samples(reference, duration, samples)
+    m = np.full(robot.nv, np.inf)
+    m_t = np.zeros(robot.nv)
+    rows = []
+    for k, t in enumerate(ts):
+        q = robot.configuration(s.q[k])
+        Minv = np.linalg.inv(robot.mass_matrix(q))
+        app = 1.0 / np.diag(Minv)
+        better = app < m
+        m[better], m_t[better] = app[better], t
+        Y_E, Y_R = partition.evaluate(q, s.v[k], s.a[k])
+        rows.append((q, s.v[k], Y_E, Y_R))
+    return ts, m, m_t, rows
+
+
+def design(
+    partition: Partition,
+    reference,
+    *,
+    duration: float | None = None,
+    control_period: float = 1e-3,
+    precision: float | None = None,
+    bandwidth: float | None = None,
+    c: float | Sequence[float] | None = None,
+    theta_hat_E0: np.ndarray | None = None,
+    effort_limit: np.ndarray | None = None,
+    coriolis_margin: float = 0.5,
+    coriolis_floor: float | None = None,
+    layer_fraction: float = LAYER_FRACTION,
+    adaptation_fraction: float = ADAPTATION_FRACTION,
+    samples: int = 120,
+) -> GainDesign:
+    """Design ``c, φ, δ, Γ`` for the paper's law from the nominal model (DESIGN.md §4).
+
+    Args:
+        partition: The split of the nominal robot's parameters.
+        reference: The reference the run will follow (``sample(t)`` in joint coordinates).
+        duration: How long it is followed [s]. Default: the reference's own duration, else 4 s.
+        control_period: ``T`` [s].
+        precision: Target ``|e_i|`` [rad]; the layer is sized so that ``φ_i/c_i`` meets it
+            where the sampling allows. Default :data:`DEFAULT_PRECISION`.
+        bandwidth: Wanted bandwidth of the layer's loop on ``s_i``, ``d_i/m_i`` [1/s]; the
+            sampled limit caps it per joint.
+        c: ``C_s`` [1/s]. Default: ``min(5, bandwidth/10)``-ish per joint, see DESIGN.md.
+        theta_hat_E0: Initial estimate (for the torque check). Default: the nominal values.
+        effort_limit: ``(nv,)`` [N·m]. Default: the URDF's (zero or inf means none).
+        coriolis_margin: Margin of the nominal Coriolis bound the gain will use.
+        coriolis_floor: Its floor [N·m·s]; default: the largest (≤ 0.5) that keeps the
+            Coriolis term's slope within the sampled limit along the reference.
+        layer_fraction: ``ρ_L``: fraction of the sampled-layer limit used (0 < ρ_L < 1).
+        adaptation_fraction: ``ρ_Γ``: fraction of the sampled-adaptation limit (0 < ρ_Γ < 1).
+        samples: Number of reference samples checked.
+
+    Returns:
+        The :class:`GainDesign`; ``.ok`` is false (and ``.violations`` says why) when the
+        torque exceeds the effort limits or the precision is out of reach at this rate.
+
+    Raises:
+        ConfigurationError: an argument is out of range.
+    """
+    for name, x, hi in (
+        ("layer_fraction", layer_fraction, 1.0),
+        ("adaptation_fraction", adaptation_fraction, 1.0),
+    ):
+        if not (0 < x < hi):
+            raise ConfigurationError(f"{name} must be in (0, {hi:g}); got {x}.")
+    if not (control_period > 0 and math.isfinite(control_period)):
+        raise ConfigurationError(f"control_period must be positive [s]; got {control_period}.")
+    bandwidth = DEFAULT_BANDWIDTH if bandwidth is None else float(bandwidth)
+    if not (bandwidth > 0):
+        raise ConfigurationError(f"bandwidth must be > 0 [1/s]; got {bandwidth}.")
+    target = DEFAULT_PRECISION if precision is None else float(precision)
+    if not (target > 0 and math.isfinite(target)):
+        raise ConfigurationError(f"precision must be a positive number of rad; got {precision}.")
+    robot = partition.parameterization.regressor.robot
+    n, T = robot.nv, float(control_period)
+    if duration is None:
+        duration = getattr(reference, "duration", None) or 4.0
+    ts, m, m_t, rows = sampling_envelope(partition, reference, duration, samples)
+    b = np.maximum(robot.damping, 0.0)
+    limits: list[Limit] = []
+
+    # 1. The sampled layer (eqs. (23)-(24)): slope d_i = k_i/phi_i.
+    d_max = sampled_slope_limit(m, b, T)
+    slope = np.minimum(bandwidth * m, layer_fraction * d_max)
+    for i, j in enumerate(robot.dof_names):
+        limits.append(
+            Limit(
+                "sampled layer",
+                j,
+                float(slope[i]),
+                float(d_max[i]),
+                float(m_t[i]),
+                f"k/phi < b(1+coth(bT/2m)) = 2m/T for b=0, m = {m[i]:.3g} (eqs. (23)-(24))",
+            )
+        )
+    lam = slope / m  # bandwidth of the loop on s_i [1/s]
+
+    # 1b. Outside the layer the Coriolis term of eq. (24), sum_j f_ij |s_phi,j|, is a slope
+    # on s_i too: (1 + margin) sum_j |C_ij| + floor |v| must stay below the same limit.
+    import pinocchio as pin
+
+    data = robot.model.createData()
+    c_rows = np.zeros(n)
+    c_t = np.zeros(n)
+    vmax = 0.0
+    for k, (q, v, _, _) in enumerate(rows):
+        C = np.abs(pin.computeCoriolisMatrix(robot.model, data, q, v)).sum(axis=1)
+        better = C > c_rows
+        c_rows[better], c_t[better] = C[better], ts[k]
+        vmax = max(vmax, float(np.linalg.norm(v)))
+    room = layer_fraction * d_max - (1.0 + coriolis_margin) * c_rows
+    if coriolis_floor is None:
+        coriolis_floor = float(np.clip(np.min(room) / max(vmax, 1e-9), 0.0, 0.5))
+    cor = (1.0 + coriolis_margin) * c_rows + coriolis_floor * vmax
+    for i, j in enumerate(robot.dof_names):
+        limits.append(
+            Limit(
+                "sampled Coriolis",
+                j,
+                float(cor[i]),
+                float(d_max[i]),
+                float(c_t[i]),
+                "(1+margin) sum_j |C_ij| + floor |v| is a slope on s_phi,i (eq. (24))",
+            )
+        )
+
+    # 2. c (eq. (8)) and phi from the target precision: |e_i| <~ phi_i / c_i.
+    if c is None:
+        c_vec = np.minimum(5.0, lam / 4.0)
+    else:
+        c_vec = np.broadcast_to(np.asarray(c, float), (n,)).astype(float)
+    phi = c_vec * target
+    delta = slope * phi
+    prec = phi / c_vec
+
+    # 3. Gamma (eq. (25)): T lambda_max(G^1/2 Y_E^T D^-1 Y_E G^1/2) <= rho_G along q_d.
+    L = partition.n_estimated
+    Dinv = 1.0 / slope
+    if L:
+        diag = np.zeros(L)
+        for _, _, Y_E, _ in rows:
+            diag = np.maximum(diag, np.einsum("ij,i,ij->j", Y_E, Dinv, Y_E))
+        floor = max(float(diag.max()), 1e-300) * GAMMA_SPREAD
+        g = 1.0 / np.maximum(diag, floor)
+        lam_max, t_max = 0.0, 0.0
+        sq = np.sqrt(g)
+        for k, (_, _, Y_E, _) in enumerate(rows):
+            Z = (Y_E * sq) * np.sqrt(Dinv)[:, None]
+            ev = float(np.linalg.eigvalsh(Z @ Z.T).max()) if Z.size else 0.0  # nv x nv
+            if ev > lam_max:
+                lam_max, t_max = ev, float(ts[k])
+        scale = adaptation_fraction / (T * lam_max) if lam_max > 0 else 1.0
+        gamma = g * scale
+        limits.append(
+            Limit(
+                "sampled adaptation",
+                "all estimated",
+                float(T * lam_max * scale),
+                1.0,
+                t_max,
+                "T lambda_max(Gamma Y_E^T D^-1 Y_E) < 1 (eq. (25), forward Euler)",
+            )
+        )
+    else:
+        gamma = np.zeros(0)
+
+    # 4. The torque the law will demand along the reference vs the effort limits.
+    th_E = (
+        partition.true_values(robot, check=False)[0]
+        if theta_hat_E0 is None
+        else np.asarray(theta_hat_E0, float)
+    )
+    effort = robot.effort_limit if effort_limit is None else np.asarray(effort_limit, float)
+    peak = np.zeros(n)
+    peak_t = np.zeros(n)
+    for k, (_q, _v, Y_E, Y_R) in enumerate(rows):
+        k_gain = np.abs(Y_R) @ partition.robust_bound + delta  # Coriolis term: S = 0 on q_d
+        tau = np.abs(Y_E @ th_E + Y_R @ partition.robust_nominal) + k_gain
+        better = tau > peak
+        peak[better], peak_t[better] = tau[better], ts[k]
+    limited = np.isfinite(effort) & (effort > 0)
+    for i, j in enumerate(robot.dof_names):
+        if limited[i]:
+            limits.append(
+                Limit(
+                    "effort",
+                    j,
+                    float(peak[i]),
+                    float(effort[i]),
+                    float(peak_t[i]),
+                    "|Y(q_d, v_d, a_d) theta_hat| + k_i vs the URDF effort limit (eq. (23))",
+                )
+            )
+
+    # 5. The precision: phi_i / c_i against the target (reachable at this rate?).
+    for i, j in enumerate(robot.dof_names):
+        limits.append(
+            Limit(
+                "precision",
+                j,
+                float(prec[i]),
+                target,
+                note="|e_i| <~ phi_i / c_i inside the layer (Section IV)",
+            )
+        )
+    return GainDesign(
+        c=c_vec,
+        phi=phi,
+        delta=delta,
+        gamma=gamma,
+        coriolis_margin=float(coriolis_margin),
+        coriolis_floor=float(coriolis_floor),
+        joints=list(robot.dof_names),
+        estimated=list(partition.estimated),
+        inertia=m,
+        slope=slope,
+        slope_limit=d_max,
+        precision=prec,
+        target_precision=target,
+        control_period=T,
+        limits=limits,
+    )
+
+
+def check_gains(
+    partition: Partition,
+    *,
+    c,
+    phi,
+    delta,
+    gamma,
+    reference=None,
+    duration: float | None = None,
+    control_period: float = 1e-3,
+    action: str = "raise",
+    samples: int = 60,
+) -> list[Limit]:
+    """Check given gains against the sampled-layer and sampled-adaptation limits.
+
+    Without a reference the robot's reference posture (at rest) is used.
+
+    Args:
+        partition: The partition the controller uses.
+        c: ``C_s`` [1/s] (not limited by the sampling; kept for the record).
+        phi: Boundary layer [rad/s]; ``None`` (sign form) checks nothing.
+        delta: Margins ``δ`` [N·m].
+        gamma: ``Γ`` (scalar, diagonal or matrix).
+        reference: The reference the run follows (default: the reference posture).
+        duration: How long it is followed [s].
+        control_period: ``T`` [s].
+        samples: Number of reference samples checked.
+        action: ``"raise"`` (:class:`GainDesignError`), ``"warn"`` (a ``UserWarning``) or
+            ``"ignore"``.
+
+    Returns:
+        The limits checked (each with its margin).
+    """
+    if action not in ("raise", "warn", "ignore"):
+        raise ConfigurationError(f"action must be 'raise', 'warn' or 'ignore'; got {action!r}.")
+    from rasmc.controllers.adaptive import gamma_matrix
+    from rasmc.trajectories import Constant
+
+    robot = partition.parameterization.regressor.robot
+    n, T = robot.nv, float(control_period)
+    if reference is None:
+        reference = Constant(robot.coordinates(robot.q_reference))
+        duration = 0.0
+        samples = 2
+    if duration is None:
+        duration = getattr(reference, "duration", None) or 4.0
+    ts, m, m_t, rows = sampling_envelope(partition, reference, duration, samples)
+    limits: list[Limit] = []
+    if phi is not None:
+        slope = np.broadcast_to(np.asarray(delta, float), (n,)) / np.broadcast_to(
+            np.asarray(phi, float), (n,)
+        )
+        d_max = sampled_slope_limit(m, np.maximum(robot.damping, 0.0), T)
+        for i, j in enumerate(robot.dof_names):
+            limits.append(
+                Limit(
+                    "sampled layer",
+                    j,
+                    float(slope[i]),
+                    float(d_max[i]),
+                    float(m_t[i]),
+                    f"delta/phi < b(1+coth(bT/2m)) (= 2m/T for b=0), m = {m[i]:.3g}; "
+                    "lower delta or widen phi (eqs. (23)-(24))",
+                )
+            )
+        L = partition.n_estimated
+        if L:
+            G = gamma_matrix(gamma, L)
+            w, V = np.linalg.eigh(G)
+            Gh = (V * np.sqrt(w)) @ V.T
+            lam_max, t_max = 0.0, 0.0
+            for k, (_, _, Y_E, _) in enumerate(rows):
+                Z = (Y_E @ Gh) / np.sqrt(slope)[:, None]
+                ev = float(np.linalg.eigvalsh(Z @ Z.T).max())
+                if ev > lam_max:
+                    lam_max, t_max = ev, float(ts[k])
+            limits.append(
+                Limit(
+                    "sampled adaptation",
+                    "all estimated",
+                    float(T * lam_max),
+                    1.0,
+                    t_max,
+                    "T lambda_max(Gamma Y_E^T D^-1 Y_E) < 1; lower gamma (eq. (25))",
+                )
+            )
+    bad = [lim for lim in limits if not lim.ok]
+    if bad and action != "ignore":
+        text = (
+            "The given gains exceed the sampled-loop limits of "
+            + f"{robot.name!r} at T = {T:g} s:\n  "
+            + "\n  ".join(lim.message() for lim in bad)
+            + "\nUse the designed gains (leave them out), or pass check_gains=False to keep them."
+        )
+        if action == "raise":
+            raise GainDesignError(text)
+        warnings.warn(text, UserWarning, stacklevel=3)
+    return limits

@@ -1,0 +1,175 @@
+"""The verdict on a finished run: did it track, or did it end silently wrong?
+
+:func:`assess` (also :meth:`rasmc.results.SimulationResult.health`) looks at a result and
+says ``ok`` or ``failed`` with reasons, each naming the joint, the time and the likely
+cause:
+
+- **diverged**: the run stopped before its end (the simulator's message is kept);
+- **saturation**: more than ``max_saturated`` of the samples had a torque clipped at the
+  URDF effort limit (the law asked for more than the actuators give);
+- **precision**: the largest ``|e_i|`` over the final window is above the expected
+  precision: ``max(factor · φ_i/c_i, floor)`` for the boundary-layer law (Section IV's
+  ``|e_i| ≲ φ_i/c_i``), ``floor`` otherwise;
+- **layer**: ``s_i`` is inside the boundary layer ``|s_i| ≤ φ_i`` for less than
+  ``min_inside`` of the final window (S never reached the layer there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Health", "assess"]
+
+
+@dataclass
+class Health:
+    """``ok`` or not, and why.
+
+    Attributes:
+        ok: No reason to doubt the run.
+        reasons: One dict per problem: ``cause``, ``joint``, ``t`` [s], ``value``,
+            ``limit`` and ``message``.
+        window: The final window examined ``[t0, t1]`` [s].
+        accepted: The user kept a failed run as a success (``--accept-unhealthy``).
+    """
+
+    ok: bool
+    reasons: list[dict] = field(default_factory=list)
+    window: tuple[float, float] = (0.0, 0.0)
+    accepted: bool = False
+
+    @property
+    def verdict(self) -> str:
+        """``"ok"``, ``"failed"`` or ``"failed (accepted)"``."""
+        if self.ok:
+            return "ok"
+        return "failed (accepted)" if self.accepted else "failed"
+
+    def message(self) -> str:
+        """One line per reason (or ``"ok"``)."""
+        if self.ok:
+            return "ok"
+        return "\n".join(r["message"] for r in self.reasons)
+
+    def to_dict(self) -> dict:
+        return {
+            "verdict": self.verdict,
+            "ok": self.ok,
+            "accepted": self.accepted,
+            "window": [float(self.window[0]), float(self.window[1])],
+            "reasons": self.reasons,
+        }
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+
+def assess(
+    result,
+    *,
+    window: tuple[float, float] | None = None,
+    max_saturated: float = 0.05,
+    precision_factor: float = 3.0,
+    precision_floor: float = 0.05,
+    min_inside: float = 0.1,
+) -> Health:
+    """The verdict on ``result`` (a :class:`~rasmc.results.SimulationResult`).
+
+    Args:
+        result: The finished (or partial) run.
+        window: The final window ``[t0, t1]`` [s] for the precision and layer checks.
+            Default: the last sixth of the run.
+        max_saturated: Largest fraction of saturated samples tolerated.
+        precision_factor: Tail ``|e_i|`` may reach ``precision_factor · φ_i/c_i`` ...
+        precision_floor: ... or this [rad], whichever is larger.
+        min_inside: Smallest fraction of the window with ``|s_i| ≤ φ_i`` (1 % slack).
+    """
+    names = result.joint_names
+    reasons: list[dict] = []
+    n = result.n_steps
+    t_end = float(result.t[-1]) if n else 0.0
+    if window is None:
+        window = (t_end * 5.0 / 6.0, t_end)
+    if not result.completed:
+        why = result.info.get("reason", "stopped")
+        j = int(np.argmax(np.abs(result.v[-1]))) if n else 0
+        reasons.append(
+            {
+                "cause": "diverged",
+                "joint": names[j] if names else "",
+                "t": t_end,
+                "value": float(abs(result.v[-1][j])) if n else float("nan"),
+                "limit": float("nan"),
+                "message": f"the run {why} at t = {t_end:.3f} s (fastest joint {names[j]!r}); "
+                "the sampled loop or the plant integrator went unstable",
+            }
+        )
+    if n:
+        sat = result.saturated
+        frac = float(np.mean(np.any(sat, axis=1)))
+        if frac > max_saturated:
+            j = int(np.argmax(sat.sum(axis=0)))
+            k = int(np.argmax(sat[:, j]))
+            reasons.append(
+                {
+                    "cause": "saturation",
+                    "joint": names[j],
+                    "t": float(result.t[k]),
+                    "value": frac,
+                    "limit": max_saturated,
+                    "message": f"{100 * frac:.1f} % of the samples are saturated (more than "
+                    f"{100 * max_saturated:g} %), most on {names[j]!r}, first at "
+                    f"t = {result.t[k]:.3f} s: the law asks for more than the effort limit "
+                    f"({np.max(np.abs(result.tau[:, j])):.4g} N·m commanded)",
+                }
+            )
+    m = result.window(*window) if n else np.zeros(0, bool)
+    ctl = result.scenario.get("controller", {}) if isinstance(result.scenario, dict) else {}
+    phi = ctl.get("phi")
+    c = ctl.get("c")
+    if n and np.any(m) and result.completed:
+        e = np.abs(result.e[m])
+        if phi is not None and c is not None:
+            expected = np.maximum(
+                precision_factor * np.asarray(phi, float) / np.asarray(c, float), precision_floor
+            )
+        else:
+            expected = np.full(e.shape[1], precision_floor)
+        worst = e.max(axis=0)
+        for j in np.flatnonzero(worst > expected):
+            k = int(np.argmax(e[:, j]))
+            cause = "precision"
+            hint = "an error far above the design's precision phi/c"
+            if any(r["cause"] == "saturation" and r["joint"] == names[j] for r in reasons):
+                hint += " (with the torque saturated: the effort limit)"
+            reasons.append(
+                {
+                    "cause": cause,
+                    "joint": names[j],
+                    "t": float(result.t[m][k]),
+                    "value": float(worst[j]),
+                    "limit": float(expected[j]),
+                    "message": f"{names[j]!r} ends {worst[j]:.3g} rad off (max |e| over "
+                    f"[{window[0]:.3g}, {window[1]:.3g}] s, at t = {result.t[m][k]:.3f} s), "
+                    f"above {expected[j]:.3g} rad: {hint}",
+                }
+            )
+        if phi is not None:
+            inside = np.mean(np.abs(result.S[m]) <= 1.01 * np.asarray(phi, float), axis=0)
+            for j in np.flatnonzero(inside < min_inside):
+                reasons.append(
+                    {
+                        "cause": "layer",
+                        "joint": names[j],
+                        "t": float(window[0]),
+                        "value": float(inside[j]),
+                        "limit": min_inside,
+                        "message": f"s of {names[j]!r} is inside the boundary layer for only "
+                        f"{100 * inside[j]:.0f} % of [{window[0]:.3g}, {window[1]:.3g}] s: S "
+                        "does not reach the layer (the switching gain delta is too small for "
+                        "the model error, or the sampled loop chatters)",
+                    }
+                )
+    return Health(not reasons, reasons, (float(window[0]), float(window[1])))
