@@ -214,9 +214,37 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     _say(args, run.table())
+    _say(args, _gains_used(run))
     written = sorted(p.name for p in out.iterdir())
     _say(args, f"Wrote {out}: {', '.join(written)}")
+    health = run.health
+    if health is not None and not health.ok:
+        if args.accept_unhealthy:
+            _say(
+                args, "Health: failed, kept as a success (--accept-unhealthy):\n" + health.message()
+            )
+            return EXIT_OK
+        _error("rasmc: run failed (health check):\n  " + health.message().replace("\n", "\n  "))
+        _error("Pass --accept-unhealthy to keep such a run as a success.")
+        return EXIT_FAILED
     return EXIT_OK
+
+
+def _gains_used(run) -> str:
+    """The gains the controller used: the design table, or the given gains in one line."""
+    import numpy as np
+
+    ctl = run.result.scenario.get("controller", {})
+    if ctl.get("design"):
+        return "Gains designed from the model:\n" + ctl["design"]["table"]
+    keys = [k for k in ("c", "phi", "delta", "kp", "kd") if ctl.get(k) is not None]
+    if not keys and "gamma" not in ctl:
+        return ""
+    parts = [f"{k} = {np.round(np.asarray(ctl[k], float), 4).tolist()}" for k in keys]
+    if "gamma" in ctl:
+        g = np.diag(np.asarray(ctl["gamma"], float)) if np.ndim(ctl["gamma"]) == 2 else ctl["gamma"]
+        parts.append(f"diag(Gamma) in [{np.min(g):.3g}, {np.max(g):.3g}]")
+    return "Gains given: " + "; ".join(parts)
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -516,6 +544,12 @@ def build_parser() -> argparse.ArgumentParser:
         " (VALUE is read as TOML; repeatable)",
     )
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    p.add_argument(
+        "--accept-unhealthy",
+        action="store_true",
+        help="exit 0 even when the health check fails (saturation, a final error far above "
+        "the design's precision, S outside the layer)",
+    )
     _add_progress(p)
     p.set_defaults(func=_cmd_run)
 

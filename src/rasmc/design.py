@@ -57,6 +57,9 @@ LAYER_FRACTION = 0.5
 ADAPTATION_FRACTION = 0.5
 #: Smallest (Y_E^T D^-1 Y_E)_jj used for Γ_jj, relative to the largest (caps Γ spread).
 GAMMA_SPREAD = 1e-3
+#: The Coriolis term of eq. (24) is kept if its slope stays within the sampled limit up to
+#: this many times the reference's speed; otherwise the design drops it (ZeroCoriolisBound).
+CORIOLIS_SPEED_FACTOR = 10.0
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,8 @@ class GainDesign:
         gamma: Diagonal of ``Γ`` per estimated parameter (eq. (25)).
         coriolis_margin: Margin of the :class:`~rasmc.controllers.NominalCoriolisBound`.
         coriolis_floor: Its floor [N·m·s].
+        coriolis: ``"nominal"`` (that bound) or ``"zero"`` (dropped: its slope would
+            break the sampled limit of a light joint, see DESIGN.md §4.3).
         joints: Joint names.
         estimated: Estimated parameter names.
         inertia: Apparent inertia ``m_i`` per joint (smallest along the reference).
@@ -141,6 +146,7 @@ class GainDesign:
     gamma: np.ndarray
     coriolis_margin: float
     coriolis_floor: float
+    coriolis: str
     joints: list[str]
     estimated: list[str]
     inertia: np.ndarray
@@ -164,6 +170,14 @@ class GainDesign:
     def gains(self) -> dict:
         """The keyword arguments of :class:`~rasmc.controllers.RobustAdaptiveSMC`."""
         return {"c": self.c, "phi": self.phi, "delta": self.delta, "gamma": self.gamma}
+
+    def coriolis_bound(self, robot):
+        """The Coriolis bound the design chose, for ``robot`` (the nominal model)."""
+        from rasmc.controllers.bounds import NominalCoriolisBound, ZeroCoriolisBound
+
+        if self.coriolis == "zero":
+            return ZeroCoriolisBound(robot.nv)
+        return NominalCoriolisBound(robot, margin=self.coriolis_margin, floor=self.coriolis_floor)
 
     def raise_if_failed(self) -> None:
         """Raise :class:`GainDesignError` naming every limit that does not hold."""
@@ -196,7 +210,9 @@ class GainDesign:
                 f"{self.gamma[k_hi]:.3g} ({self.estimated[k_hi]})"
             )
         lines.append(
-            f"Coriolis bound: (1 + {self.coriolis_margin:g})|C| + {self.coriolis_floor:g}·|v|"
+            f"Coriolis bound: (1 + {self.coriolis_margin:g})|C| + {self.coriolis_floor:.3g}·|v|"
+            if self.coriolis == "nominal"
+            else "Coriolis bound: dropped (its slope would break a light joint's sampled limit)"
         )
         lines.append(f"{'limit':<20}{'where':<24}{'value':>11}{'bound':>11}{'margin':>8}  t [s]")
         for lim in self.limits:
@@ -217,12 +233,14 @@ class GainDesign:
             "gamma": self.gamma.tolist(),
             "coriolis_margin": self.coriolis_margin,
             "coriolis_floor": self.coriolis_floor,
+            "coriolis": self.coriolis,
             "joints": list(self.joints),
             "precision": self.precision.tolist(),
             "target_precision": self.target_precision,
             "control_period": self.control_period,
             "ok": self.ok,
             "limits": [lim.to_dict() for lim in self.limits],
+            "table": self.table(),
         }
 
     def __str__(self) -> str:
@@ -373,17 +391,25 @@ def design(
     if coriolis_floor is None:
         coriolis_floor = float(np.clip(np.min(room) / max(vmax, 1e-9), 0.0, 0.5))
     cor = (1.0 + coriolis_margin) * c_rows + coriolis_floor * vmax
+    # The term grows with the actual |v|, not the reference's: keep it only if it stays
+    # within the limit up to CORIOLIS_SPEED_FACTOR times the reference's speed.
+    coriolis = "nominal"
+    if np.any(CORIOLIS_SPEED_FACTOR * cor > d_max):
+        coriolis = "zero"
     for i, j in enumerate(robot.dof_names):
         limits.append(
             Limit(
                 "sampled Coriolis",
                 j,
-                float(cor[i]),
-                float(d_max[i]),
+                float(CORIOLIS_SPEED_FACTOR * cor[i]),
+                float(d_max[i]) if coriolis == "nominal" else math.inf,
                 float(c_t[i]),
-                "(1+margin) sum_j |C_ij| + floor |v| is a slope on s_phi,i (eq. (24))",
+                f"{CORIOLIS_SPEED_FACTOR:g} x [(1+margin) sum_j |C_ij| + floor |v|] is a "
+                "slope on s_phi,i (eq. (24)); beyond it the term is dropped",
             )
         )
+    if coriolis == "zero":
+        cor[:] = 0.0
 
     # 2. c (eq. (8)) and phi from the target precision: |e_i| <~ phi_i / c_i.
     if c is None:
@@ -471,6 +497,7 @@ def design(
         gamma=gamma,
         coriolis_margin=float(coriolis_margin),
         coriolis_floor=float(coriolis_floor),
+        coriolis=coriolis,
         joints=list(robot.dof_names),
         estimated=list(partition.estimated),
         inertia=m,

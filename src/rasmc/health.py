@@ -10,8 +10,8 @@ cause:
 - **precision**: the largest ``|e_i|`` over the final window is above the expected
   precision: ``max(factor · φ_i/c_i, floor)`` for the boundary-layer law (Section IV's
   ``|e_i| ≲ φ_i/c_i``), ``floor`` otherwise;
-- **layer**: ``s_i`` is inside the boundary layer ``|s_i| ≤ φ_i`` for less than
-  ``min_inside`` of the final window (S never reached the layer there).
+- **layer**: ``s_i`` leaves the boundary layer ``|s_i| ≤ φ_i`` and never comes back
+  before the end of the run (S never reaches the layer).
 """
 
 from __future__ import annotations
@@ -73,7 +73,6 @@ def assess(
     max_saturated: float = 0.05,
     precision_factor: float = 3.0,
     precision_floor: float = 0.05,
-    min_inside: float = 0.1,
 ) -> Health:
     """The verdict on ``result`` (a :class:`~rasmc.results.SimulationResult`).
 
@@ -84,7 +83,6 @@ def assess(
         max_saturated: Largest fraction of saturated samples tolerated.
         precision_factor: Tail ``|e_i|`` may reach ``precision_factor · φ_i/c_i`` ...
         precision_floor: ... or this [rad], whichever is larger.
-        min_inside: Smallest fraction of the window with ``|s_i| ≤ φ_i`` (1 % slack).
     """
     names = result.joint_names
     reasons: list[dict] = []
@@ -157,19 +155,22 @@ def assess(
                 }
             )
         if phi is not None:
-            inside = np.mean(np.abs(result.S[m]) <= 1.01 * np.asarray(phi, float), axis=0)
-            for j in np.flatnonzero(inside < min_inside):
+            inside = np.abs(result.S) <= 1.01 * np.asarray(phi, float)
+            for j in range(inside.shape[1]):
+                out = np.flatnonzero(~inside[:, j])
+                if out.size == 0 or np.any(inside[out[0] :, j]):
+                    continue
+                t_out = float(result.t[out[0]])
                 reasons.append(
                     {
                         "cause": "layer",
                         "joint": names[j],
-                        "t": float(window[0]),
-                        "value": float(inside[j]),
-                        "limit": min_inside,
-                        "message": f"s of {names[j]!r} is inside the boundary layer for only "
-                        f"{100 * inside[j]:.0f} % of [{window[0]:.3g}, {window[1]:.3g}] s: S "
-                        "does not reach the layer (the switching gain delta is too small for "
-                        "the model error, or the sampled loop chatters)",
+                        "t": t_out,
+                        "value": float(np.min(np.abs(result.S[out[0] :, j]))),
+                        "limit": float(np.broadcast_to(phi, (len(names),))[j]),
+                        "message": f"s of {names[j]!r} leaves the boundary layer at "
+                        f"t = {t_out:.3f} s and never comes back: the switching gain delta "
+                        "is too small for the model error, or the sampled loop chatters",
                     }
                 )
     return Health(not reasons, reasons, (float(window[0]), float(window[1])))

@@ -613,14 +613,12 @@ def _check_controller(d: Any) -> dict:
         return out
     form = _string("controller.form", d.get("form", "boundary_layer"), ("boundary_layer", "sign"))
     out["form"] = form
-    out["designed"] = form == "boundary_layer" and not any(
-        k in d for k in ("c", "gamma", "delta", "phi")
-    )
+    designed = form == "boundary_layer" and not any(k in d for k in ("c", "gamma", "delta", "phi"))
     if "precision" in d:
         out["precision"] = _number("controller.precision", d["precision"], "positive")
     if "check_gains" in d:
         out["check_gains"] = _boolean("controller.check_gains", d["check_gains"])
-    if out["designed"]:
+    if designed:
         out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
         if "adapt" in d:
             out["adapt"] = _boolean("controller.adapt", d["adapt"])
@@ -632,7 +630,7 @@ def _check_controller(d: Any) -> dict:
             out[key] = _vector(f"controller.{key}", d[key], "positive")
     if "gamma" in d:
         out["gamma"] = _check_gamma(d["gamma"])
-    if out["designed"]:
+    if designed:
         pass
     elif form == "boundary_layer":
         if d.get("phi") is None:
@@ -648,7 +646,7 @@ def _check_controller(d: Any) -> dict:
             "must not be given when controller.form = 'sign'; remove it, or set "
             "form = 'boundary_layer'",
         )
-    if not out["designed"]:
+    if not designed:
         out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
         if "adapt" in d:
             out["adapt"] = _boolean("controller.adapt", d["adapt"])
@@ -1502,7 +1500,7 @@ class _Builder:
             for name, value in zip(order, theta, strict=True):
                 full[par.index(name)] = value
             return ComputedTorque.from_parameters(par, full, kp=kp, kd=kd)
-        if c.get("designed"):
+        if c["form"] == "boundary_layer" and c.get("phi") is None:
             return self.designed_controller(robot, partition)
         L = partition.n_estimated
         c_gain = _sized("controller.c", _thaw(c["c"]), nv, "positive")
@@ -1674,6 +1672,7 @@ class ScenarioRun:
             ``theta_hat_final``, ``theta_true`` and ``wall_time_s``.
         out: The folder written, or ``None``.
         wall_time_s: Wall-clock time of the simulation [s].
+        health: The verdict (:class:`rasmc.health.Health`) over the metrics window.
     """
 
     scenario: Scenario
@@ -1681,6 +1680,7 @@ class ScenarioRun:
     metrics: dict
     out: Path | None
     wall_time_s: float
+    health: Any = None
 
     def table(self) -> str:
         """Plain-text summary: per joint, errors and torques (and a comparison column)."""
@@ -1843,6 +1843,17 @@ def run_scenario(
         raise
     wall = time.perf_counter() - t0
     metrics = _metrics(scenario, result, objects.controller, wall)
-    run = ScenarioRun(scenario, result, metrics, d, wall)
+    window = tuple(metrics["window"]["window"]) if metrics.get("window") else None
+    health = result.health(window=window)
+    result.info["health"] = health.to_dict()
+    metrics["health"] = health.to_dict()
+    design = getattr(objects.controller, "design", None)
+    if design is not None:
+        metrics["design"] = design.to_dict()
+    run = ScenarioRun(scenario, result, metrics, d, wall, health)
     _write_outputs(run, scenario.outputs["figures"] if figures is None else figures)
+    if d is not None and (d / "scenario.json").is_file():  # the verdict beside the run
+        meta = json.loads((d / "scenario.json").read_text())
+        meta["health"] = health.to_dict()
+        (d / "scenario.json").write_text(json.dumps(meta, indent=2) + "\n")
     return run

@@ -118,9 +118,7 @@ class RobustAdaptiveSMC(AdaptiveController):
                 self.design.phi,
             )
             if coriolis_bound is None:
-                coriolis_bound = NominalCoriolisBound(
-                    robot0, margin=self.design.coriolis_margin, floor=self.design.coriolis_floor
-                )
+                coriolis_bound = self.design.coriolis_bound(robot0)
         elif len(given) < 3:
             missing = sorted({"c", "gamma", "delta"} - set(given))
             raise ConfigurationError(
@@ -204,6 +202,7 @@ class RobustAdaptiveSMC(AdaptiveController):
             "coriolis_bound": self.coriolis_bound.to_dict(),
             "disturbance_bound": self.disturbance_bound.to_dict(),
             "designed": self.design is not None,
+            **({"design": self.design.to_dict()} if self.design is not None else {}),
         }
 
     def __repr__(self) -> str:
