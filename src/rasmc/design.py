@@ -360,7 +360,15 @@ def design(
 
     # 1. The sampled layer (eqs. (23)-(24)): slope d_i = k_i/phi_i.
     d_max = sampled_slope_limit(m, b, T)
-    slope = np.minimum(bandwidth * m, layer_fraction * d_max)
+    # The robust part of the gain, r_i = sum_j |Y_R,ij| A_j (eq. (24)), is part of the slope
+    # k_i/phi_i as well (see step 2).
+    r = np.zeros(n)
+    for _, _, _, Y_R in rows:
+        r = np.maximum(r, np.abs(Y_R) @ partition.robust_bound)
+    c_vec = None if c is None else np.broadcast_to(np.asarray(c, float), (n,)).astype(float)
+    c_est = np.full(n, 5.0) if c_vec is None else c_vec
+    needed = 2.0 * r / (c_est * target)  # the slope at which phi_i = c_i * precision suffices
+    slope = np.minimum(np.maximum(bandwidth * m, needed), layer_fraction * d_max)
     for i, j in enumerate(robot.dof_names):
         limits.append(
             Limit(
@@ -412,12 +420,11 @@ def design(
         cor[:] = 0.0
 
     # 2. c (eq. (8)) and phi from the target precision: |e_i| <~ phi_i / c_i.
-    if c is None:
+    if c_vec is None:
         c_vec = np.minimum(5.0, lam / 4.0)
-    else:
-        c_vec = np.broadcast_to(np.asarray(c, float), (n,)).astype(float)
-    phi = c_vec * target
-    delta = slope * phi
+    # phi_i >= 2 r_i / d_i keeps delta_i = d_i phi_i - r_i >= r_i.
+    phi = np.maximum(c_vec * target, 2.0 * r / slope)
+    delta = slope * phi - r
     prec = phi / c_vec
 
     # 3. Gamma (eq. (25)): T lambda_max(G^1/2 Y_E^T D^-1 Y_E G^1/2) <= rho_G along q_d.
@@ -487,7 +494,8 @@ def design(
                 j,
                 float(prec[i]),
                 target,
-                note="|e_i| <~ phi_i / c_i inside the layer (Section IV)",
+                note="|e_i| <~ phi_i / c_i (Section IV); phi_i >= 2 sum_j |Y_R,ij| A_j / d_i "
+                "with d_i capped by the sampling",
             )
         )
     return GainDesign(
@@ -559,7 +567,10 @@ def check_gains(
     ts, m, m_t, rows = sampling_envelope(partition, reference, duration, samples)
     limits: list[Limit] = []
     if phi is not None:
-        slope = np.broadcast_to(np.asarray(delta, float), (n,)) / np.broadcast_to(
+        r = np.zeros(n)
+        for _, _, _, Y_R in rows:
+            r = np.maximum(r, np.abs(Y_R) @ partition.robust_bound)
+        slope = (np.broadcast_to(np.asarray(delta, float), (n,)) + r) / np.broadcast_to(
             np.asarray(phi, float), (n,)
         )
         d_max = sampled_slope_limit(m, np.maximum(robot.damping, 0.0), T)
@@ -571,7 +582,8 @@ def check_gains(
                     float(slope[i]),
                     float(d_max[i]),
                     float(m_t[i]),
-                    f"delta/phi < b(1+coth(bT/2m)) (= 2m/T for b=0), m = {m[i]:.3g}; "
+                    f"(sum|Y_R|A + delta)/phi < b(1+coth(bT/2m)) (= 2m/T for b=0), "
+                    f"m = {m[i]:.3g}; "
                     "lower delta or widen phi (eqs. (23)-(24))",
                 )
             )

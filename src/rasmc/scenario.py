@@ -46,6 +46,7 @@ a number, broadcast to every joint, or a list of ``nv`` numbers)::
     omega = 0.25
 
     [reference]                    # kind: constant | quintic | minimum_jerk | sinusoid |
+    posture = "mid_range"          # or "reference": q, q0/q1, waypoints are offsets from it
     kind = "constant"              # fourier_series (keys as rasmc.trajectories) | exciting
     q = [0.0, 0.0]                 # (FourierSeries.exciting's keys); constant without q
                                    # holds the robot's reference posture
@@ -227,6 +228,10 @@ _SIMULATION_KEYS = (
     "v0",
     "max_velocity",
 )
+# [reference] posture = "mid_range" | "reference": positions are offsets from that posture
+# (joint coordinates, so it exists on every robot; a number is added to every joint).
+_POSTURES = ("mid_range", "reference")
+_POSTURE_KINDS = {"constant": ("q",), "quintic": ("q0", "q1"), "minimum_jerk": ("waypoints",)}
 _OUTPUT_KEYS = ("figures", "metrics_window", "compare_label", "compare_max_abs_error")
 _EXCITING_KEYS = (
     "lower",
@@ -552,7 +557,13 @@ def _check_reference(d: Any) -> dict:
     d = _table("reference", d)
     kind = _string("reference.kind", _require("reference", d, "kind"), _reference_kinds())
     required, optional = _reference_keys(kind)
-    _check_keys("reference", d, ("kind", *required, *optional), f"a reference of kind {kind!r}")
+    posture_keys = ("posture",) if kind in _POSTURE_KINDS else ()
+    _check_keys(
+        "reference",
+        d,
+        ("kind", *required, *optional, *posture_keys),
+        f"a reference of kind {kind!r}",
+    )
     for key in required:
         _require("reference", d, key)
     out: dict[str, Any] = {"kind": kind}
@@ -560,7 +571,9 @@ def _check_reference(d: Any) -> dict:
         if key == "kind":
             continue
         p = f"reference.{key}"
-        if key in ("harmonics", "samples"):
+        if key == "posture":
+            out[key] = _string(p, value, _POSTURES)
+        elif key in ("harmonics", "samples"):
             out[key] = _integer(p, value, 1)
         elif key == "seed":
             out[key] = _integer(p, value, 0)
@@ -1350,6 +1363,18 @@ class _Builder:
 
         d = _thaw(self.sc.reference)
         kind = d.pop("kind")
+        posture = d.pop("posture", None)
+        if posture is not None:
+            base = robot.mid_range() if posture == "mid_range" else robot.reference_coordinates
+            for key in _POSTURE_KINDS[kind]:
+                if key not in d:
+                    d[key] = [0.0] if key == "waypoints" else 0.0
+                rows = d[key] if key == "waypoints" else [d[key]]
+                shifted = []
+                for i, row in enumerate(rows):
+                    where = f"reference.{key}" + (f"[{i}]" if key == "waypoints" else "")
+                    shifted.append((base + _sized(where, row, robot.nv)).tolist())
+                d[key] = shifted if key == "waypoints" else shifted[0]
         try:
             if kind == "exciting":
                 ref = FourierSeries.exciting(robot, **d)

@@ -1,0 +1,193 @@
+"""Gains designed from the model (rasmc.design): the sampled bounds and what they decide.
+
+The bounds of DESIGN.md §4 are checked against independent references: a finely integrated
+scalar joint for the sampled layer, and the closed loop of the project's own Slotine–Li
+controller (whose sampled loop is exactly the linear model of §4.2) for the adaptation.
+"""
+
+from __future__ import annotations
+
+import types
+import warnings
+
+import numpy as np
+import pytest
+
+import rasmc
+from rasmc.controllers import RobustAdaptiveSMC, SlotineLi
+from rasmc.design import check_gains, design, sampled_slope_limit
+from rasmc.exceptions import DivergenceError, GainDesignError
+from rasmc.simulation import Plant
+from rasmc.trajectories import MinimumJerk
+
+T = 1e-3
+
+# One link turning about the vertical axis: no gravity torque, M = Izz + m (x² + y²).
+ONE_LINK = """<robot name="one_link">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
+    <axis xyz="0 0 1"/><limit lower="-1e3" upper="1e3" effort="1e6" velocity="1e3"/>
+  </joint>
+</robot>"""
+
+
+def _held_loop_growth(m: float, b: float, g: float, periods: int = 60) -> float:
+    """|v| after ``periods`` of m v̇ = −b v + (b − g) v_k, the torque held over T.
+
+    Integrated with 400 RK4 steps per period, independently of the closed form.
+    """
+    v, h = 1.0, T / 400
+
+    def f(x, u):
+        return (-b * x + u) / m
+
+    for _ in range(periods):
+        u = (b - g) * v  # friction compensation b v_k minus the layer's slope g v_k
+        for _ in range(400):
+            k1 = f(v, u)
+            k2 = f(v + h / 2 * k1, u)
+            k3 = f(v + h / 2 * k2, u)
+            k4 = f(v + h * k3, u)
+            v += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return abs(v)
+
+
+@pytest.mark.parametrize("m, b", [(0.05, 0.0), (1e-4, 2.0), (2e-3, 0.5)])
+def test_sampled_slope_limit_is_where_the_held_loop_turns_unstable(m, b):
+    limit = float(sampled_slope_limit(m, b, T))
+    assert _held_loop_growth(m, b, 0.9 * limit) < 1e-2
+    assert _held_loop_growth(m, b, 1.1 * limit) > 1e2
+
+
+def test_sampled_slope_limit_without_friction_is_2m_over_T():
+    assert float(sampled_slope_limit(0.3, 0.0, T)) == pytest.approx(2 * 0.3 / T, rel=1e-9)
+
+
+class _ConstantAcceleration:
+    """q_d = ½ a t²: the regressor column of the axis inertia is y = a_r ≈ a."""
+
+    def __init__(self, a: float) -> None:
+        self.a = a
+
+    def sample(self, t):
+        return types.SimpleNamespace(
+            q=np.array([0.5 * self.a * t * t]), v=np.array([self.a * t]), a=np.array([self.a])
+        )
+
+
+def _slotine_li_run(gamma: float, kd: float, a: float):
+    robot = rasmc.load_robot(ONE_LINK)
+    base = rasmc.base_parameters(rasmc.Regressor(robot))
+    inertial = [n for n in base.names if "viscous" not in n and "coulomb" not in n]
+    part = rasmc.Partition(base, estimated=inertial)
+    true = part.true_values(robot, check=False)[0]
+    ctl = SlotineLi(part, c=1.0, kd=kd, gamma=gamma, theta_hat_E0=0.5 * true)
+    try:
+        res = rasmc.simulate(
+            ctl, Plant(robot), _ConstantAcceleration(a), 1.0, substeps=4, max_velocity=1e3
+        )
+    except DivergenceError as exc:
+        res = exc.partial
+    return res, true
+
+
+def test_the_adaptation_bound_decides_stability():
+    # DESIGN.md §4.2: stable iff T γ y² / k_D < 1, here y = a (the axis inertia's column).
+    kd, a = 1.0, 2.0
+    gamma_crit = kd / (T * a * a)
+    ok, true = _slotine_li_run(0.5 * gamma_crit, kd, a)
+    assert ok.completed
+    assert abs(ok.theta_hat[-1, 0] - true[0]) < 1e-3 * abs(true[0])
+    assert np.max(np.abs(ok.e[-100:])) < 1e-4
+    bad, _ = _slotine_li_run(3.0 * gamma_crit, kd, a)
+    assert (not bad.completed) or np.max(np.abs(bad.e[-100:])) > 1e3 * np.max(np.abs(ok.e))
+
+
+@pytest.fixture(scope="module")
+def ur5_design(ur5):
+    base = rasmc.base_parameters(rasmc.Regressor(ur5))
+    part = rasmc.Partition(base, estimated=base.names)
+    q0 = ur5.mid_range()
+    ref = MinimumJerk([q0, q0 + 0.3, q0], times=[0.0, 1.5, 3.0])
+    return part, ref, design(part, ref, duration=4.0)
+
+
+def test_designed_gains_meet_their_limits_recomputed_independently(ur5_design):
+    part, ref, g = ur5_design
+    robot = part.parameterization.regressor.robot
+    assert g.ok, g.table()
+    # Recompute on other sample times: the layer slope against 2 m_i / T (no URDF damping).
+    ts = np.linspace(0.01, 3.99, 97)
+    s = ref.sample(ts)
+    slope = g.delta / g.phi
+    worst = 0.0
+    for k in range(ts.size):
+        q = robot.configuration(s.q[k])
+        Minv = np.linalg.inv(robot.mass_matrix(q))
+        assert np.all(slope * T * np.diag(Minv) <= 0.5 * 2 + 1e-6)
+        Y_E, _ = part.evaluate(q, s.v[k], s.a[k])
+        A = (Y_E * np.sqrt(g.gamma)) / np.sqrt(slope)[:, None]
+        worst = max(worst, T * float(np.linalg.eigvalsh(A @ A.T).max()))
+    assert worst <= 0.5 * 1.05  # ρ_Γ = 0.5, sampled between the design's own samples
+    assert np.allclose(g.phi / g.c, g.precision)
+    assert "sampled layer" in g.table() and "effort" in g.table()
+
+
+def test_design_names_the_joint_whose_effort_is_exceeded(ur5_design):
+    part, ref, _ = ur5_design
+    robot = part.parameterization.regressor.robot
+    effort = robot.effort_limit.copy()
+    effort[1] = 1.0  # the shoulder cannot hold the arm against gravity with 1 N·m
+    g = design(part, ref, duration=4.0, effort_limit=effort)
+    bad = g.violations
+    assert [lim.where for lim in bad if lim.name == "effort"] == ["shoulder_lift_joint"]
+    # the nominal gravity torque of the shoulder, from rnea, is what exceeds it
+    q = robot.configuration(ref.sample(bad[0].t).q)
+    assert bad[0].value >= abs(robot.gravity(q)[1]) - 1e-6
+    with pytest.raises(GainDesignError, match="shoulder_lift_joint"):
+        g.raise_if_failed()
+
+
+def test_unreachable_precision_is_reported(ur5):
+    # Robust Coulomb friction with a 5 N·m bound: the layer must absorb it, and its slope is
+    # capped by the sampling, so phi_i >= 2 r_i / d_i and 1e-3 rad is out of reach.
+    from rasmc.partitions import default_partition
+
+    part = default_partition(ur5, coulomb_bound=5.0)
+    q0 = ur5.mid_range()
+    ref = MinimumJerk([q0, q0 + 0.3, q0], times=[0.0, 1.5, 3.0])
+    g = design(part, ref, duration=4.0, precision=1e-3)
+    missed = [lim.where for lim in g.violations if lim.name == "precision"]
+    assert "wrist_3_joint" in missed  # the lightest joint
+    k_over_phi = (5.0 * 1.0 + g.delta) / g.phi  # r_i >= the Coulomb bound at |sgn| = 1
+    assert np.all(k_over_phi <= g.slope_limit)
+    wide = design(part, ref, duration=4.0, precision=0.2)
+    assert not [lim for lim in wide.violations if lim.name == "precision"]
+
+
+def test_given_gains_beyond_the_layer_limit_name_the_joint(ur5):
+    base = rasmc.base_parameters(rasmc.Regressor(ur5))
+    part = rasmc.Partition(base, estimated=base.names)
+    kw = dict(c=5.0, gamma=0.01, delta=50.0, phi=0.01, theta_hat_E0=base.values())
+    with pytest.raises(GainDesignError, match=r"wrist_3_joint.*EXCEEDS"):
+        RobustAdaptiveSMC(part, check_gains="raise", **kw)
+    with pytest.warns(UserWarning, match="wrist_3_joint"):
+        RobustAdaptiveSMC(part, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        RobustAdaptiveSMC(part, check_gains=False, **kw)  # the explicit opt-out
+    limits = check_gains(part, c=5.0, phi=0.2, delta=5.0, gamma=5.0, action="ignore")
+    assert {lim.name for lim in limits} == {"sampled layer", "sampled adaptation"}
+
+
+def test_missing_gains_are_designed(ur5_design):
+    part, ref, g = ur5_design
+    ctl = RobustAdaptiveSMC(part, reference=ref, duration=4.0)
+    assert ctl.design is not None
+    assert np.allclose(ctl.phi, g.phi) and np.allclose(np.diag(ctl.gamma), g.gamma)
+    d = ctl.to_dict()
+    assert d["designed"] and d["design"]["c"] == g.c.tolist()
