@@ -312,6 +312,8 @@ def _inspect_data(robot, base: bool) -> dict:
         "mass": float(sum(model.inertias[j].mass for j in range(1, model.njoints))),
         "gravity": robot.gravity_vector.tolist(),
         "end_effector_frame": robot.end_effector_frame(),
+        "controlled_joints": list(robot.joint_names),
+        "locked_joints": list(getattr(robot, "locked_joint_names", [])),
         "joints": joints,
         "full_parameters": [{"name": n, "value": v} for n, v in reg.parameter_table()],
     }
@@ -335,7 +337,10 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     from rasmc.robots import load_robot
 
     robot = load_robot(
-        args.robot, locked_joints=tuple(args.locked_joints or ()), fix_base=args.fix_base
+        args.robot,
+        locked_joints=tuple(args.locked_joints or ()),
+        fix_base=args.fix_base,
+        lock_grippers=not args.keep_grippers,
     )
     data = _inspect_data(robot, base=not args.no_base)
     if args.json:
@@ -345,6 +350,12 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         f"Robot {data['name']!r}: nq = {data['nq']}, nv = {data['nv']}, "
         f"{data['bodies']} bodies, total mass {data['mass']:.4g} kg, "
         f"gravity {data['gravity']}, end-effector frame {data['end_effector_frame']!r}"
+    )
+    locked = data["locked_joints"]
+    print(
+        f"Controlled joints ({len(data['controlled_joints'])}): "
+        + ", ".join(data["controlled_joints"])
+        + (f"; locked: {', '.join(locked)}" if locked else "; none locked")
     )
     print("\nJoints (limits in rad or m; velocity [/s]; effort [N·m or N]):")
     cols = (
@@ -590,6 +601,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="joints to lock (comma-separated)",
     )
     p.add_argument("--fix-base", action="store_true", help="lock a floating base")
+    p.add_argument(
+        "--keep-grippers", action="store_true", help="do not lock gripper and finger joints"
+    )
     p.add_argument("--no-base", action="store_true", help="skip the base parameters")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_inspect)

@@ -51,6 +51,8 @@ __all__ = [
 DEFAULT_PRECISION = 0.01
 #: Default bandwidth of the layer's loop on s_i, d_i / m_i [1/s] (capped by the sampling).
 DEFAULT_BANDWIDTH = 100.0
+#: Default sliding-surface gain c_i [1/s] (capped at a quarter of the layer's bandwidth).
+DEFAULT_C = 10.0
 #: Fraction of the sampled-layer limit used by default (ρ_L).
 LAYER_FRACTION = 0.5
 #: Fraction of the sampled-adaptation limit used by default (ρ_Γ, < 1).
@@ -366,8 +368,8 @@ def design(
     for _, _, _, Y_R in rows:
         r = np.maximum(r, np.abs(Y_R) @ partition.robust_bound)
     c_vec = None if c is None else np.broadcast_to(np.asarray(c, float), (n,)).astype(float)
-    c_est = np.full(n, 5.0) if c_vec is None else c_vec
-    needed = 2.0 * r / (c_est * target)  # the slope at which phi_i = c_i * precision suffices
+    c_est = np.full(n, DEFAULT_C) if c_vec is None else c_vec
+    needed = 2.0 * r / (c_est * target)  # the slope at which phi_i = c_i ε suffices
     slope = np.minimum(np.maximum(bandwidth * m, needed), layer_fraction * d_max)
     for i, j in enumerate(robot.dof_names):
         limits.append(
@@ -421,28 +423,50 @@ def design(
 
     # 2. c (eq. (8)) and phi from the target precision: |e_i| <~ phi_i / c_i.
     if c_vec is None:
-        c_vec = np.minimum(5.0, lam / 4.0)
+        c_vec = np.minimum(DEFAULT_C, lam / 4.0)
     # phi_i >= 2 r_i / d_i keeps delta_i = d_i phi_i - r_i >= r_i.
     phi = np.maximum(c_vec * target, 2.0 * r / slope)
     delta = slope * phi - r
     prec = phi / c_vec
 
     # 3. Gamma (eq. (25)): T lambda_max(G^1/2 Y_E^T D^-1 Y_E G^1/2) <= rho_G along q_d.
+    # Off the reference the regressor sees v = v_d + ė and a_r = a_d − c ė: with an error
+    # velocity envelope w_i (2 φ_i, or what the Coulomb friction ξ_i can cause within one
+    # period, ξ_i·min(1/b_i, 2T/m_i)), Y_E is also taken at |v_d| + w and |a_d| + c w.
     L = partition.n_estimated
     Dinv = 1.0 / slope
+    xi = np.maximum(robot.friction, 0.0)
+    with np.errstate(divide="ignore"):
+        w = np.maximum(2.0 * phi, xi * np.minimum(np.where(b > 0, 1.0 / b, np.inf), 2 * T / m))
     if L:
+        s_ref = reference.sample(ts)
+        rows = [
+            (
+                *row[:2],
+                row[2],
+                row[3],
+                partition.evaluate(
+                    row[0],
+                    s_ref.v[k] + w * np.where(s_ref.v[k] < 0, -1.0, 1.0),
+                    s_ref.a[k] + c_vec * w * np.where(s_ref.a[k] < 0, -1.0, 1.0),
+                )[0],
+            )
+            for k, row in enumerate(rows)
+        ]
         diag = np.zeros(L)
-        for _, _, Y_E, _ in rows:
+        for *_, Y_E, _, Y_off in rows:
             diag = np.maximum(diag, np.einsum("ij,i,ij->j", Y_E, Dinv, Y_E))
+            diag = np.maximum(diag, np.einsum("ij,i,ij->j", Y_off, Dinv, Y_off))
         floor = max(float(diag.max()), 1e-300) * GAMMA_SPREAD
         g = 1.0 / np.maximum(diag, floor)
         lam_max, t_max = 0.0, 0.0
         sq = np.sqrt(g)
-        for k, (_, _, Y_E, _) in enumerate(rows):
-            Z = (Y_E * sq) * np.sqrt(Dinv)[:, None]
-            ev = float(np.linalg.eigvalsh(Z @ Z.T).max()) if Z.size else 0.0  # nv x nv
-            if ev > lam_max:
-                lam_max, t_max = ev, float(ts[k])
+        for k, (*_, Y_E, _, Y_off) in enumerate(rows):
+            for Y in (Y_E, Y_off):
+                Z = (Y * sq) * np.sqrt(Dinv)[:, None]
+                ev = float(np.linalg.eigvalsh(Z @ Z.T).max()) if Z.size else 0.0  # nv x nv
+                if ev > lam_max:
+                    lam_max, t_max = ev, float(ts[k])
         scale = adaptation_fraction / (T * lam_max) if lam_max > 0 else 1.0
         gamma = g * scale
         limits.append(
@@ -467,7 +491,7 @@ def design(
     effort = robot.effort_limit if effort_limit is None else np.asarray(effort_limit, float)
     peak = np.zeros(n)
     peak_t = np.zeros(n)
-    for k, (_q, _v, Y_E, Y_R) in enumerate(rows):
+    for k, (_q, _v, Y_E, Y_R, *_) in enumerate(rows):
         k_gain = np.abs(Y_R) @ partition.robust_bound + delta  # Coriolis term: S = 0 on q_d
         tau = np.abs(Y_E @ th_E + Y_R @ partition.robust_nominal) + k_gain
         better = tau > peak

@@ -119,6 +119,8 @@ class Robot:
             base = model.names[j]
             self.dof_names += [base] if nvj == 1 else [f"{base}[{k}]" for k in range(nvj)]
         self.link_names: list[str] = [self.body_name(j) for j in self._joint_ids]
+        #: Joints of the URDF locked when loading (given, or grippers locked by default).
+        self.locked_joint_names: list[str] = []
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -357,7 +359,7 @@ class Robot:
                 visual_model = reduced_geoms.pop(0)
             if collision_model is not None:
                 collision_model = reduced_geoms.pop(0)
-        return cls(
+        robot = cls(
             model,
             visual_model,
             collision_model,
@@ -365,6 +367,8 @@ class Robot:
             source=source,
             q_reference=q_reference,
         )
+        robot.locked_joint_names = list(locked_joints)
+        return robot
 
     # ------------------------------------------------------------------- properties
     @property

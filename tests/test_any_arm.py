@@ -1,0 +1,135 @@
+"""Any arm without tuning (issue 9): a scenario with no gains tracks, or says why not.
+
+The task is the same on every arm: the robot, a payload the controller does not know
+(at the end-effector frame, picked up at 0.5 s), a minimum-jerk move out and back from the
+mid-range posture in 3 s, 4 s in all. A run *tracks* when the tail max|e| over the last
+0.75 s is ≤ 0.05 rad with ≤ 5 % saturated samples; these figures are computed here from the
+logged arrays, not taken from the library's own verdict.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+from rasmc.exceptions import RasmcError, SimulationError
+from rasmc.scenario import run_scenario
+
+TAIL = (3.25, 4.0)
+
+# The payload per arm (0.5-3 kg; the lighter arms get the lighter loads).
+SIX_ARMS = {"ur3": 1.5, "ur10": 2.0, "xarm7": 1.5, "z1": 1.0, "panda": 1.5, "kinova": 0.5}
+
+
+def task(robot: str, mass: float, offset: float = 0.3) -> dict:
+    """The scenario of the acceptance test: no gains in [controller]."""
+    return {
+        "name": f"any_arm_{robot}",
+        "robot": {"name": robot},
+        "plant": {"payload": {"mass": mass, "pick_up_time": 0.5}},
+        "reference": {
+            "kind": "minimum_jerk",
+            "posture": "mid_range",
+            "waypoints": [0.0, offset, 0.0],
+            "times": [0.0, 1.5, 3.0],
+        },
+        "controller": {"type": "rasmc"},
+        "simulation": {"duration": 4.0},
+        "outputs": {"figures": False, "metrics_window": list(TAIL)},
+    }
+
+
+def tracked(result) -> tuple[float, float]:
+    """(tail max|e| [rad], fraction of saturated samples), from the logged arrays."""
+    tail = (result.t >= TAIL[0] - 1e-12) & (result.t <= TAIL[1] + 1e-12)
+    return float(np.max(np.abs(result.e[tail]))), float(np.mean(np.any(result.saturated, axis=1)))
+
+
+XARM7_OPEN = pytest.mark.xfail(
+    strict=True,
+    reason="open: xarm7's joint 7 (M77 ~ 1.4e-4 kg·m², URDF damping 2, Coulomb 1 N·m) ends "
+    "~0.06 rad off with the designed gains; the verdict says failed (see the report)",
+)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "robot", [pytest.param(r, marks=XARM7_OPEN) if r == "xarm7" else r for r in sorted(SIX_ARMS)]
+)
+def test_six_arms_track_with_designed_gains(robot):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the gripper notice of z1 and panda
+        run = run_scenario(task(robot, SIX_ARMS[robot]))
+    err, sat = tracked(run.result)
+    assert run.result.completed
+    assert err <= 0.05, run.metrics["design"]["table"]
+    assert sat <= 0.05
+    assert run.health.ok, run.health.message()
+    assert run.metrics["design"]["ok"]
+
+
+# Every fixed-base robot of example-robot-data with at most 8 DoF (after its gripper is
+# locked), apart from the six arms above. The others are hands and torsos of 12 to 101 DoF
+# (alex_*, allegro_*, baxter, tiago*, ...), whose base parameters alone take seconds each.
+OTHER_FIXED_BASE = [
+    "asr_twodof",
+    "bravo7_gripper",
+    "bravo7_no_ee",
+    "double_pendulum",
+    "double_pendulum_continuous",
+    "double_pendulum_simple",
+    "finger_edu",
+    "panda_collision",
+    "talos_arm",
+    "ur3_gripper",
+    "ur3_limited",
+    "ur5",
+    "ur5_gripper",
+    "ur5_limited",
+    "ur10_limited",
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", OTHER_FIXED_BASE)
+def test_every_fixed_base_robot_tracks_or_is_refused_with_a_message(robot):
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sc = task(robot, 0.5)
+            sc["simulation"]["substeps"] = 5  # the plant's RK4 step; the task is unchanged
+            run = run_scenario(sc)
+    except (RasmcError, SimulationError) as exc:
+        assert len(str(exc)) > 20  # refused before the run, or stopped, with a message
+        return
+    err, sat = tracked(run.result)
+    good = run.result.completed and err <= 0.05 and sat <= 0.05
+    # never a bad run that calls itself healthy
+    assert good or not run.health.ok, (robot, err, sat)
+
+
+def test_cli_exits_1_on_an_unhealthy_run_unless_accepted(tmp_path):
+    # 25 kg on a UR3 (rated 3 kg): the designed law asks for far more than the effort limits.
+    import json
+
+    import tomli_w
+
+    scenario = task("ur3", 25.0)
+    scenario["simulation"] = {"duration": 1.0, "substeps": 4}
+    scenario["outputs"]["metrics_window"] = [0.8, 1.0]
+    path = tmp_path / "heavy.toml"
+    path.write_bytes(tomli_w.dumps(scenario).encode())
+    cmd = [sys.executable, "-m", "rasmc", "run", str(path), "--out", str(tmp_path / "o"), "-q"]
+    bad = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 1, bad.stdout + bad.stderr
+    assert "health check" in bad.stderr and "'shoulder_lift_joint'" in bad.stderr
+    assert "saturated" in bad.stderr and "--accept-unhealthy" in bad.stderr
+    meta = json.loads((tmp_path / "o" / "scenario.json").read_text())
+    assert meta["health"]["ok"] is False
+    assert meta["controller"]["designed"] and len(meta["controller"]["phi"]) == 6
+    kept = subprocess.run([*cmd, "--accept-unhealthy"], capture_output=True, text=True, timeout=300)
+    assert kept.returncode == 0, kept.stderr
