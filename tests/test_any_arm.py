@@ -129,7 +129,56 @@ def test_cli_exits_1_on_an_unhealthy_run_unless_accepted(tmp_path):
     assert "health check" in bad.stderr and "'shoulder_lift_joint'" in bad.stderr
     assert "saturated" in bad.stderr and "--accept-unhealthy" in bad.stderr
     meta = json.loads((tmp_path / "o" / "scenario.json").read_text())
-    assert meta["health"]["ok"] is False
-    assert meta["controller"]["designed"] and len(meta["controller"]["phi"]) == 6
+    assert meta["info"]["health"]["ok"] is False
+    ctl = meta["scenario"]["controller"]
+    assert ctl["designed"] and len(ctl["phi"]) == 6 and ctl["design"]["phi"] == ctl["phi"]
     kept = subprocess.run([*cmd, "--accept-unhealthy"], capture_output=True, text=True, timeout=300)
     assert kept.returncode == 0, kept.stderr
+
+
+def test_gripper_joints_are_locked_by_default_with_a_notice():
+    import rasmc
+    from rasmc.robot import GripperLockedNotice
+    from rasmc.robots import robot_from_spec
+
+    with pytest.warns(GripperLockedNotice, match=r"panda_finger_joint1.*lock_grippers=False"):
+        panda = rasmc.load_robot("panda")
+    assert panda.nv == 7 and panda.locked_joint_names == [
+        "panda_finger_joint1",
+        "panda_finger_joint2",
+    ]
+    assert panda.end_effector_frame() == "panda_hand_tcp"
+    assert rasmc.load_robot("panda", lock_grippers=False).nv == 9
+    kept = rasmc.load_robot("panda", lock_grippers=False)
+    assert robot_from_spec(kept.spec()).nv == 9  # the choice survives a saved result
+    with pytest.warns(GripperLockedNotice):
+        assert robot_from_spec(panda.spec()).nv == 7
+    kinova = rasmc.load_robot("kinova")  # its fingers are fixed joints: nothing to lock
+    assert kinova.locked_joint_names == []
+    assert kinova.end_effector_frame() == "j2s6s200_end_effector"  # not a finger tip
+
+
+def test_mid_range_exists_on_every_robot_in_joint_coordinates():
+    import rasmc
+
+    kinova = rasmc.load_robot("kinova")  # three continuous joints: nq = 9, nv = 6
+    mid = kinova.mid_range()
+    lo, hi = kinova.coordinate_limits()
+    assert mid.shape == (6,)
+    limited = np.isfinite(lo)
+    assert np.allclose(mid[limited], 0.5 * (lo + hi)[limited])
+    assert np.allclose(mid[~limited], kinova.reference_coordinates[~limited])
+    q = kinova.configuration(mid + 0.3)  # the README's "q0 + 0.4" pattern, in coordinates
+    wrapped = np.angle(np.exp(1j * (kinova.coordinates(q) - (mid + 0.3))))  # modulo 2π
+    assert np.allclose(wrapped, 0.0, atol=1e-9)
+
+
+def test_inspect_lists_controlled_and_locked_joints():
+    out = subprocess.run(
+        [sys.executable, "-m", "rasmc", "inspect", "z1", "--no-base"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "Controlled joints (6): joint1" in out.stdout and "locked: jointGripper" in out.stdout

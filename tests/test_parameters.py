@@ -38,7 +38,7 @@ BASE_ROBOTS = ["two_link", "ur5", "panda"]
 
 @pytest.fixture(scope="module")
 def robots():
-    return {n: rasmc.load_robot(n) for n in BASE_ROBOTS}
+    return {n: rasmc.load_robot(n, lock_grippers=False) for n in BASE_ROBOTS}  # panda: 9 DoF
 
 
 @pytest.fixture(scope="module")

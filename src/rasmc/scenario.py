@@ -1879,6 +1879,6 @@ def run_scenario(
     _write_outputs(run, scenario.outputs["figures"] if figures is None else figures)
     if d is not None and (d / "scenario.json").is_file():  # the verdict beside the run
         meta = json.loads((d / "scenario.json").read_text())
-        meta["health"] = health.to_dict()
+        meta.setdefault("info", {})["health"] = health.to_dict()  # result.info["health"]
         (d / "scenario.json").write_text(json.dumps(meta, indent=2) + "\n")
     return run
