@@ -73,6 +73,7 @@ def assess(
     max_saturated: float = 0.05,
     precision_factor: float = 3.0,
     precision_floor: float = 0.05,
+    steady: bool = True,
 ) -> Health:
     """The verdict on ``result`` (a :class:`~rasmc.results.SimulationResult`).
 
@@ -83,6 +84,8 @@ def assess(
         max_saturated: Largest fraction of saturated samples tolerated.
         precision_factor: Tail ``|e_i|`` may reach ``precision_factor · φ_i/c_i`` ...
         precision_floor: ... or this [rad], whichever is larger.
+        steady: ``False`` for a run cut short of the window where it should have settled
+            (e.g. ``rasmc run --duration``): only divergence and saturation are judged.
     """
     names = result.joint_names
     reasons: list[dict] = []
@@ -127,7 +130,7 @@ def assess(
     ctl = result.scenario.get("controller", {}) if isinstance(result.scenario, dict) else {}
     phi = ctl.get("phi")
     c = ctl.get("c")
-    if n and np.any(m) and result.completed:
+    if n and np.any(m) and result.completed and steady:
         e = np.abs(result.e[m])
         if phi is not None and c is not None:
             expected = np.maximum(

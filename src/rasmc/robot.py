@@ -292,6 +292,7 @@ class Robot:
                 _check_fixed_base(model, name)
             lock_ids.append(1)
         locked_joints = list(locked_joints)
+        extra: list[str] = []
         if source is not None and source.lock_grippers:
             extra = [j for j in gripper_joints(model) if j not in locked_joints]
             if extra:
@@ -320,6 +321,26 @@ class Robot:
             try:
                 reduced = pin.buildReducedModel(model, geoms, sorted(set(lock_ids)), q0)
             except Exception as exc:  # Pinocchio refuses some models (e.g. duplicate names)
+                if extra:  # the default gripper lock is what failed: keep the grippers
+                    import dataclasses
+
+                    warnings.warn(
+                        f"rasmc: {name!r}: could not lock the gripper joints {extra} "
+                        f"({type(exc).__name__}: {exc}); they stay free.",
+                        GripperLockedNotice,
+                        stacklevel=4,
+                    )
+                    return cls._finish(
+                        model,
+                        visual_model,
+                        collision_model,
+                        name=name,
+                        source=dataclasses.replace(source, lock_grippers=False),
+                        q_reference=q_reference,
+                        locked_joints=[j for j in locked_joints if j not in extra],
+                        q_locked=q_locked,
+                        fix_base=fix_base,
+                    )
                 fixed = None
                 if lock_ids[:1] == [1] and _floating_root(model) is not None and source.urdf_xml:
                     # Fall back to the URDF without its free-flyer (base at the world origin),

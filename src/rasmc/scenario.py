@@ -1869,7 +1869,7 @@ def run_scenario(
     wall = time.perf_counter() - t0
     metrics = _metrics(scenario, result, objects.controller, wall)
     window = tuple(metrics["window"]["window"]) if metrics.get("window") else None
-    health = result.health(window=window)
+    health = result.health(window=window, steady="window_fallback" not in metrics)
     result.info["health"] = health.to_dict()
     metrics["health"] = health.to_dict()
     design = getattr(objects.controller, "design", None)
