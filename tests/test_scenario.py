@@ -204,7 +204,11 @@ LOAD_ERRORS = [
         "controller.phi: must not be given when controller.form = 'sign'",
         "",
     ),
-    (with_("controller.phi", DELETE), "controller.phi: is required when", "boundary_layer"),
+    (  # c given without phi (no gains at all means designed gains: test_any_arm.py)
+        with_("controller.phi", DELETE, base=with_("controller.c", 3.0)),
+        "controller.phi: is required when",
+        "boundary_layer",
+    ),
     (with_("controller.type", "pid"), "controller.type: must be one of 'rasmc'", "'pid'"),
     (
         with_("controller.kp", 1.0),
@@ -237,7 +241,7 @@ LOAD_ERRORS = [
     (
         with_("reference.t1", 1.0),
         "reference.t1: unknown key",
-        "valid keys in a reference of kind 'constant': kind, q",
+        "valid keys in a reference of kind 'constant': kind, posture, q",
     ),
     (
         with_("reference", {"kind": "quintic", "q0": [0, 0], "q1": [1, 1], "t0": 0}),
