@@ -185,7 +185,8 @@ LOAD_ERRORS = [
     (
         with_("controller.gama", 1.0),
         "controller.gama: unknown key (did you mean 'gamma'?)",
-        "adapt, c, coriolis_bound, delta, disturbance_bound, form, gamma, phi, theta_hat_E0",
+        "adapt, c, check_gains, coriolis_bound, delta, disturbance_bound, form, gamma, phi, "
+        "precision, theta_hat_E0",
     ),
     (
         with_("controller.gamma", -1),
@@ -203,7 +204,11 @@ LOAD_ERRORS = [
         "controller.phi: must not be given when controller.form = 'sign'",
         "",
     ),
-    (with_("controller.phi", DELETE), "controller.phi: is required when", "boundary_layer"),
+    (  # c given without phi (no gains at all means designed gains: test_any_arm.py)
+        with_("controller.phi", DELETE, base=with_("controller.c", 3.0)),
+        "controller.phi: is required when",
+        "boundary_layer",
+    ),
     (with_("controller.type", "pid"), "controller.type: must be one of 'rasmc'", "'pid'"),
     (
         with_("controller.kp", 1.0),
@@ -236,7 +241,7 @@ LOAD_ERRORS = [
     (
         with_("reference.t1", 1.0),
         "reference.t1: unknown key",
-        "valid keys in a reference of kind 'constant': kind, q",
+        "valid keys in a reference of kind 'constant': kind, posture, q",
     ),
     (
         with_("reference", {"kind": "quintic", "q0": [0, 0], "q1": [1, 1], "t0": 0}),
@@ -618,3 +623,33 @@ def test_toml_writer_joins_short_arrays_and_keeps_the_values():
     assert tomllib.loads(text) == data
     assert "a = [1.0, 2.0]\n" in text and "    [1.0, 0.0],\n" in text
     assert "long = [\n" in text  # longer than 80 characters: one item per line
+
+
+def test_no_gains_means_designed_gains_and_the_file_round_trips():
+    data = with_("controller", {"type": "rasmc", "theta_hat_E0": [0.72, 0.25, 0.32]})
+    sc = load_scenario(data)
+    assert not {"c", "gamma", "delta", "phi"} & set(sc.controller)
+    assert load_scenario(tomllib.loads(sc.to_toml())) == sc  # still designed when read back
+    ctl = sc.build().controller
+    assert ctl.design is not None and np.all(ctl.phi > 0) and np.all(ctl.c > 0)
+    given = load_scenario(with_("controller.phi", 0.4, data))  # a gain given: the rest default
+    assert given.controller["c"] == 3.0 and given.controller["gamma"] == 0.05
+    assert given.build().controller.design is None
+    with pytest.raises(ScenarioError, match=r"^controller\.phi: is required"):
+        load_scenario(with_("controller.c", 4.0, data))
+
+
+def test_reference_posture_offsets_positions():
+    data = with_("reference", {"kind": "constant", "q": [0.1, -0.2], "posture": "mid_range"})
+    objects = load_scenario(data).build()
+    robot = objects.robot
+    np.testing.assert_allclose(objects.reference.q, robot.mid_range() + [0.1, -0.2])
+    data = with_(
+        "reference",
+        {"kind": "minimum_jerk", "waypoints": [0.0, [0.3, 0.0]], "times": [0.0, 1.0]},
+    )
+    data["reference"]["posture"] = "reference"
+    ref = load_scenario(data).build().reference
+    np.testing.assert_allclose(ref.sample(1.0).q, robot.reference_coordinates + [0.3, 0.0])
+    with pytest.raises(ScenarioError, match=r"^reference\.posture: must be one of 'mid_range'"):
+        load_scenario(with_("reference.posture", "home"))

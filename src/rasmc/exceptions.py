@@ -181,3 +181,7 @@ class OutputExistsError(OutputFolderError, FileExistsError):
 
     def __str__(self) -> str:  # FileExistsError would otherwise format errno/strerror
         return self.args[0]
+
+
+class GainDesignError(ConfigurationError):
+    """Gains (designed or given) that break a limit of the sampled loop or the actuators."""

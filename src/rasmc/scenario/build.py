@@ -199,6 +199,20 @@ def _reference(sc: Scenario, robot):
     from rasmc.trajectories import FourierSeries, reference_from_dict
 
     d = _thaw(sc.reference)
+    posture = d.pop("posture", None)
+    if posture is not None:  # positions are offsets from a posture of the robot
+        base = robot.mid_range() if posture == "mid_range" else robot.reference_coordinates
+        for key in {"constant": ("q",), "quintic": ("q0", "q1")}.get(d["kind"], ("waypoints",)):
+            rows = d.get(key, [0.0] if key == "waypoints" else 0.0)
+            rows = rows if key == "waypoints" else [rows]
+            at = [
+                f"reference.{key}" + (f"[{i}]" if key == "waypoints" else "")
+                for i in range(len(rows))
+            ]
+            shifted = [
+                (base + _sized(w, r, robot.nv)).tolist() for w, r in zip(at, rows, strict=True)
+            ]
+            d[key] = shifted if key == "waypoints" else shifted[0]
     try:
         if d["kind"] == "exciting":
             ref = FourierSeries.exciting(robot, **{k: v for k, v in d.items() if k != "kind"})
@@ -281,7 +295,7 @@ def _theta_E0(robot, partition, c: Mapping) -> np.ndarray:
     return np.asarray(_per_name(path, th, est, "number", "an estimated", '"nominal" or '))
 
 
-def _controller(sc: Scenario, robot, partition):
+def _controller(sc: Scenario, robot, partition, reference):
     from rasmc import controllers as ctl
 
     c, nv = sc.controller, robot.nv
@@ -296,8 +310,8 @@ def _controller(sc: Scenario, robot, partition):
         for name, value in zip([*partition.estimated, *partition.robust], theta, strict=True):
             full[par.index(name)] = value
         return ctl.ComputedTorque.from_parameters(par, full, kp=kp, kd=kd)
-    L = partition.n_estimated
-    gamma = _thaw(c["gamma"])
+    designed = "c" not in c  # no gain given: all designed from the model (rasmc.design)
+    L, gamma = partition.n_estimated, _thaw(c.get("gamma"))
     if isinstance(gamma, list) and len(gamma) != L:
         rule = f"a positive number or a list of {L} positive numbers"
         if isinstance(gamma[0], list):
@@ -305,7 +319,11 @@ def _controller(sc: Scenario, robot, partition):
             rule += " positive definite matrix"
         raise ScenarioError("controller.gamma", f"must be {rule}, got {show(gamma)}")
     cb = c.get("coriolis_bound") or {"type": "nominal"}
-    if cb["type"] == "nominal":
+    bound = None
+    if designed and cb["type"] != "nominal":
+        msg = "must be 'nominal' when the gains are designed (leave the table out for the "
+        raise ScenarioError("controller.coriolis_bound.type", msg + "designed bound)")
+    if cb["type"] == "nominal" and (c.get("coriolis_bound") or not designed):
         bound = ctl.NominalCoriolisBound(
             robot, margin=cb.get("margin", 0.5), floor=cb.get("floor", 0.0)
         )
@@ -314,7 +332,7 @@ def _controller(sc: Scenario, robot, partition):
             msg = f"'paper_two_link' is for a two-joint arm; {robot.name!r} has nv = {nv}"
             raise ScenarioError("controller.coriolis_bound.type", msg)
         bound = ctl.PaperTwoLinkCoriolisBound(eta_bar=cb.get("eta_bar", 1.0))
-    else:
+    elif cb["type"] == "zero":
         bound = ctl.ZeroCoriolisBound(nv)
     segments = [
         (
@@ -331,8 +349,13 @@ def _controller(sc: Scenario, robot, partition):
         for k in ("c", "delta", "phi")
     }
     theta = _theta_E0(robot, partition, c)
+    sim = sc.simulation
+    extra = {"precision": c.get("precision")} if designed else {}
+    extra = extra or {"check_gains": "raise" if c.get("check_gains") else "warn"}
     try:
-        dist = ctl.DisturbanceBound(segments, nv) if segments else ctl.DisturbanceBound.zero(nv)
+        dist = ctl.DisturbanceBound(segments, nv) if segments else None
+        if dist is None and not designed:
+            dist = ctl.DisturbanceBound.zero(nv)
         return ctl.RobustAdaptiveSMC(
             partition,
             c=gains["c"],
@@ -343,6 +366,10 @@ def _controller(sc: Scenario, robot, partition):
             coriolis_bound=bound,
             disturbance_bound=dist,
             adapt=c["adapt"],
+            reference=reference,
+            duration=sim["duration"],
+            control_period=sim["control_period"],
+            **extra,
         )
     except RasmcError as exc:
         key = "controller.gamma" if "Gamma" in str(exc) else "controller"
@@ -372,6 +399,6 @@ def build(sc: Scenario) -> ScenarioObjects:
     plant = _plant(sc, robot, payload)
     reference = _reference(sc, robot)
     partition = _partition(sc, robot, payload)
-    controller = _controller(sc, robot, partition)
+    controller = _controller(sc, robot, partition, reference)
     kwargs = MappingProxyType(_simulate_kwargs(sc, robot.nv))
     return ScenarioObjects(sc, robot, plant, reference, controller, partition, kwargs)

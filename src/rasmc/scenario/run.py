@@ -9,6 +9,8 @@
   ``window_fallback`` is set when the asked window holds no sample (a shortened run).
 - ``reaching_time_s``: first time after which every ``|s_i| <= φ_i`` (boundary layer).
 - ``theta_hat_final``, ``theta_true``, ``estimated``: θ̂_E at the end, the plant's θ_E.
+- ``health``: the verdict over the window (:func:`rasmc.health.assess`); ``design``: the
+  designed gains and their reasons, when the scenario gives none.
 - ``completed``, ``steps``, ``wall_time_s``.
 """
 
@@ -41,6 +43,7 @@ class ScenarioRun:
         metrics: What ``metrics.json`` holds (see :mod:`rasmc.scenario.run`).
         out: The folder written, or ``None``.
         wall_time_s: Wall-clock time of the simulation [s].
+        health: The verdict (:class:`rasmc.health.Health`) over the metrics window.
     """
 
     scenario: Scenario
@@ -48,6 +51,7 @@ class ScenarioRun:
     metrics: dict
     out: Path | None
     wall_time_s: float
+    health: Any = None
 
     def table_rows(self) -> tuple[str, list[str], list[list], list[str]]:
         """Title, header, rows (one per joint) and notes of the summary table."""
@@ -202,8 +206,12 @@ def run_scenario(
             _write_outputs(partial, figures=False, overwrite=overwrite)
         raise
     wall = time.perf_counter() - t0
-    run = ScenarioRun(
-        scenario, result, _metrics(scenario, result, objects.controller, wall), d, wall
-    )
+    metrics = _metrics(scenario, result, objects.controller, wall)
+    window = tuple(metrics["window"]["window"]) if "window" in metrics else None
+    health = result.health(window=window, steady="window_fallback" not in metrics)
+    result.info["health"] = metrics["health"] = health.to_dict()  # saved in scenario.json too
+    if getattr(objects.controller, "design", None) is not None:
+        metrics["design"] = objects.controller.design.to_dict()
+    run = ScenarioRun(scenario, result, metrics, d, wall, health)
     _write_outputs(run, scenario.outputs["figures"] if figures is None else figures, overwrite)
     return run

@@ -282,12 +282,19 @@ class Plant(Table):
 
 
 # -------------------------------------------------------------------- [reference]
+_POSTURE = (  # q, q0/q1 or the waypoints are offsets from this posture
+    _choice("mid_range", "reference"),
+    Field(None, description="positions are offsets from the mid-range or reference posture"),
+)
 Reference = _kinds(
     "kind",
     "a reference of kind",
-    constant={"q": (Tree, Field(None, description="default: the robot's reference posture"))},
-    quintic=dict.fromkeys(("q0", "q1", "t0", "t1"), Tree),
-    minimum_jerk=dict.fromkeys(("waypoints", "times"), Tree),
+    constant={
+        "q": (Tree, Field(None, description="default: the robot's reference posture")),
+        "posture": _POSTURE,
+    },
+    quintic={**dict.fromkeys(("q0", "q1", "t0", "t1"), Tree), "posture": _POSTURE},
+    minimum_jerk={**dict.fromkeys(("waypoints", "times"), Tree), "posture": _POSTURE},
     sinusoid={
         **dict.fromkeys(("offset", "amplitude", "frequency_hz"), Tree),
         "phase": (Tree, None),
@@ -330,30 +337,50 @@ Gamma = Annotated[
 ]
 
 
+_GAINS = {"c": 3.0, "gamma": 0.05, "delta": 2.0}  # the defaults once any gain is given
+
+
 class Rasmc(Table):
-    """The paper's robust adaptive sliding-mode controller (eqs. 10, 12, 21-25)."""
+    """The paper's robust adaptive sliding-mode controller (eqs. 10, 12, 21-25).
+
+    With the boundary layer and none of ``c``, ``gamma``, ``delta``, ``phi`` given, every
+    gain is designed from the nominal model (:func:`rasmc.design.design`).
+    """
 
     where: ClassVar[str] = "[controller] of type \1"
     type: Literal["rasmc"] = "rasmc"
     form: _choice("boundary_layer", "sign") = "boundary_layer"
-    c: PosVec = Field(3.0, description="C_s > 0 [1/s] (eq. 8)")
-    gamma: Gamma = Field(0.05, description="Γ (eq. 12): a number, a list of L or an L×L matrix")
-    delta: PosVec = Field(2.0, description="δ > 0 [N·m] (eq. 21)")
+    c: PosVec | None = Field(None, description="C_s > 0 [1/s] (eq. 8); default 3 if any gain")
+    gamma: Gamma | None = Field(None, description="Γ (eq. 12): a number, L numbers, an L×L matrix")
+    delta: PosVec | None = Field(None, description="δ > 0 [N·m] (eq. 21); default 2 if any gain")
     phi: PosVec | None = Field(None, description="boundary layer φ > 0 [rad/s] (eq. 23)")
+    precision: Pos | None = Field(None, description="designed gains: target |e_i| [rad]")
+    check_gains: Bool | None = Field(
+        None, description="given gains: true refuses those beyond the sampled limits"
+    )
     theta_hat_E0: Values = "nominal"
     adapt: Bool = Field(True, description="false freezes θ̂_E")
     coriolis_bound: CoriolisBound | None = None
     disturbance_bound: Annotated[list[Segment], BeforeValidator(_one_list)] = []
+
+    @model_validator(mode="before")
+    @classmethod
+    def _given_gains(cls, d: Any) -> Any:
+        if not isinstance(d, Mapping):
+            return d
+        given = any(k in d for k in ("c", "gamma", "delta", "phi"))
+        return _GAINS | dict(d) if given or d.get("form") == "sign" else d
 
     @model_validator(mode="after")
     def _check(self) -> Rasmc:
         if isinstance(self.gamma, list) and isinstance(self.gamma[0], list):
             if any(len(r) != len(self.gamma) for r in self.gamma):
                 raise _err(f"must be a square matrix of numbers, got {show(self.gamma)}", ".gamma")
-        if self.form == "boundary_layer" and self.phi is None:
+        if self.form == "boundary_layer" and self.phi is None and self.c is not None:
             raise _err(
-                "is required when controller.form = 'boundary_layer' (the layer thickness "
-                "φ > 0 [rad/s]); use form = 'sign' for the discontinuous law",
+                "is required when controller.form = 'boundary_layer' and gains are given (the "
+                "layer thickness φ > 0 [rad/s]); leave out c, gamma and delta too for designed "
+                "gains, or use form = 'sign' for the discontinuous law",
                 ".phi",
             )
         if self.form == "sign" and self.phi is not None:
