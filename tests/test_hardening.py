@@ -581,7 +581,7 @@ def test_the_example_robots_pass_the_checks():
     for name in ("ur5", "panda", "kinova"):
         loader = ROBOTS[name]()
         pkg = str(Path(loader.model_path).joinpath("..", "..").resolve())
-        robot = Robot.from_urdf(loader.df_path, package_dirs=[pkg])
+        robot = Robot.from_urdf(loader.df_path, package_dirs=[pkg], lock_grippers=False)
         assert robot.visual_model.ngeoms == loader.robot.visual_model.ngeoms, name
         assert robot.nv == loader.robot.model.nv
 
