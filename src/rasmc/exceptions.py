@@ -157,3 +157,7 @@ class ResultFormatError(RasmcError, ValueError):
 
 class VisualizationError(RasmcError, RuntimeError):
     """The viewer could not be started or fed."""
+
+
+class StudyError(ScenarioError):
+    """A study file (:mod:`rasmc.study`) or a study's output folder is invalid."""

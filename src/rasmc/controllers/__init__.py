@@ -9,6 +9,7 @@ from rasmc.controllers.bounds import (
     ZeroCoriolisBound,
 )
 from rasmc.controllers.computed_torque import ComputedTorque
+from rasmc.controllers.pd_gravity import PDGravity
 from rasmc.controllers.robust_adaptive_smc import RobustAdaptiveSMC, sat
 from rasmc.controllers.slotine_li import SlotineLi
 
@@ -20,6 +21,7 @@ __all__ = [
     "CoriolisBound",
     "DisturbanceBound",
     "NominalCoriolisBound",
+    "PDGravity",
     "PaperTwoLinkCoriolisBound",
     "RobustAdaptiveSMC",
     "SlotineLi",

@@ -1,0 +1,458 @@
+r"""Running a study: one row per run, written as it finishes; local processes or Dask.
+
+Each finished run is written at once as one Parquet part file,
+``OUT/parts/run_000012.parquet`` (atomically: written aside, then renamed), so a study
+that is interrupted (Ctrl-C, a kill, a lost machine) keeps every finished run. Started
+again on the same folder, it runs only the missing ones: the folder's ``study.json``
+holds the study's fingerprint, and a different study is refused there. At the end (and
+on Ctrl-C) the parts are consolidated into ``OUT/table.parquet`` (and ``table.csv`` on
+request), sorted by run index.
+
+A run that fails (a value the scenario refuses, a diverging plant, any exception) is a
+row with ``status = "failed"`` or ``"diverged"`` and the error's text; it never stops the
+study. Only an interruption does.
+
+Engines: ``workers = 1`` runs in this process; more use a ``ProcessPoolExecutor``; a Dask
+scheduler address (``tcp://HOST:PORT``) sends the same function to the cluster. Every
+run's inputs, its seed included, are fixed by the plan, so the table is the same on
+every engine and for any number of workers (``wall_time_s`` aside).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rasmc.exceptions import DivergenceError, SimulationInterrupted, StudyError
+from rasmc.study.plan import RunSpec, StudyPlan, _base_scenario, plan_study, resolve_scenario
+
+__all__ = ["StudyOutcome", "StudyProgress", "read_table", "run_one", "run_study"]
+
+#: Metric columns of every row (per-joint ``tail_max_abs_error.<joint>`` come too).
+METRIC_COLUMNS = (
+    "tail_max_abs_error",
+    "tail_rms_error",
+    "rms_error",
+    "reaching_time_s",
+    "bound_ratio",
+    "saturated_fraction",
+    "torque_tv",
+    "theta_error",
+    "t_end_s",
+    "wall_time_s",
+)
+
+_BASES: dict[tuple, Any] = {}  # a worker's cache of base scenarios
+
+
+def _cached_base(run: RunSpec):
+    key = (run.scenario, json.dumps(run.scenario_set, sort_keys=True, default=str))
+    if key not in _BASES:
+        _BASES[key] = _base_scenario(run.scenario, run.scenario_set)
+    return _BASES[key]
+
+
+def _gain_scale(objects) -> np.ndarray:
+    """``M̂_ii`` at the start posture: baseline gains are ``ω² M̂_ii`` and ``2ω M̂_ii``."""
+    robot = objects.robot
+    q0 = objects.simulate_kwargs.get("q0")
+    q = robot.q_reference if q0 is None else robot.configuration(np.asarray(q0, float))
+    return np.maximum(np.diag(robot.mass_matrix(q)), 1e-6)
+
+
+def _theta_full(partition, controller) -> np.ndarray:
+    par = partition.parameterization
+    theta = np.zeros(par.size)
+    order = [*partition.estimated, *partition.robust]
+    values = np.concatenate([controller.theta_hat_E0, partition.robust_nominal])
+    for name, value in zip(order, values, strict=True):
+        theta[par.index(name)] = value
+    return theta
+
+
+def _replace_controller(objects, run: RunSpec):
+    """Swap in the baselines the scenario schema does not build (Slotine-Li, PD + G)."""
+    kind = run.controller_kind
+    if kind not in ("slotine_li", "pd_gravity"):
+        return objects
+    from rasmc.controllers import PDGravity, SlotineLi
+
+    base = objects.controller  # the scenario's RobustAdaptiveSMC: partition and estimates
+    omega = np.asarray(base.c, float)
+    scale = _gain_scale(objects)
+    kp = run.controller_options.get("kp")
+    kd = run.controller_options.get("kd")
+    if kind == "slotine_li":
+        kd = 2.0 * omega * scale if kd is None else kd  # S decays at ~K_D / M = 2ω
+        ctrl = SlotineLi(
+            objects.partition, c=base.c, kd=kd, gamma=base.gamma, theta_hat_E0=base.theta_hat_E0
+        )
+    else:
+        kp = omega**2 * scale if kp is None else kp  # ë + 2ω ė + ω² e ≈ 0 at M̂(q0)
+        kd = 2.0 * omega * scale if kd is None else kd
+        theta = _theta_full(objects.partition, base)
+        ctrl = PDGravity.from_parameters(objects.partition.parameterization, theta, kp=kp, kd=kd)
+    return replace(objects, controller=ctrl)
+
+
+def _metrics(scenario, result, controller) -> dict:
+    """The row's metrics from a (complete) result."""
+    t0, t1 = scenario.metrics_window
+    mask = result.window(t0, t1)
+    if not np.any(mask):
+        t_end = float(result.t[-1])
+        mask = result.window(t_end * 5.0 / 6.0, t_end)
+    e_tail = np.abs(result.e[mask])
+    tail = e_tail.max(axis=0)
+    row: dict[str, Any] = {
+        f"tail_max_abs_error.{name}": float(x)
+        for name, x in zip(result.joint_names, tail, strict=True)
+    }
+    row["tail_max_abs_error"] = float(tail.max())
+    row["tail_rms_error"] = float(np.sqrt(np.mean(result.e[mask] ** 2)))
+    row["rms_error"] = float(np.sqrt(np.mean(result.e**2)))
+    phi = getattr(controller, "phi", None)
+    c = getattr(controller, "c", None)
+    row["reaching_time_s"] = float(result.reaching_time(phi)) if phi is not None else math.nan
+    # Section IV: inside the layer |e_i| ≤ φ_i / c_i; the ratio ≤ 1 means the claim holds.
+    row["bound_ratio"] = (
+        float(np.max(tail / (np.asarray(phi) / np.asarray(c)))) if phi is not None else math.nan
+    )
+    row["saturated_fraction"] = float(np.mean(np.any(result.saturated, axis=1)))
+    row["torque_tv"] = float(np.sum(np.abs(np.diff(result.tau, axis=0))))
+    if result.theta_hat.shape[1]:
+        row["theta_error"] = float(np.linalg.norm(result.theta_hat[-1] - result.theta_true[-1]))
+    else:
+        row["theta_error"] = math.nan
+    row["t_end_s"] = float(result.t[-1])
+    return row
+
+
+def _cell(value: Any) -> Any:
+    """An axis value as a table cell: numbers, booleans and text as they are, else JSON."""
+    if isinstance(value, bool) or value is None:
+        return value
+    if isinstance(value, (int, float, str)):
+        return value
+    return json.dumps(value)
+
+
+def run_one(run: RunSpec, save_to: str | None = None) -> dict:
+    """Do one run and return its row (never raises, except on an interruption).
+
+    Args:
+        run: The run.
+        save_to: A folder for the run's result (``result.npz``, ``scenario.json``), or
+            ``None``.
+    """
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {"run": run.index, "seed": run.seed, "controller": run.controller}
+    row.update({k: _cell(v) for k, v in run.values.items()})
+    row.update({k: math.nan for k in METRIC_COLUMNS})
+    try:
+        scenario = resolve_scenario(run, _cached_base(run))
+        objects = _replace_controller(scenario.build(), run)
+        result = objects.simulate(save_to=save_to)
+        row.update(_metrics(scenario, result, objects.controller))
+        row["status"], row["error"] = "ok", ""
+    except (SimulationInterrupted, KeyboardInterrupt):
+        raise
+    except DivergenceError as exc:
+        row["status"], row["error"] = "diverged", str(exc).splitlines()[0]
+        if exc.partial is not None and exc.partial.n_steps:
+            row["t_end_s"] = float(exc.partial.t[-1])
+    except Exception as exc:  # a failed run is a row with its message, never a crash
+        text = str(exc).strip() or type(exc).__name__
+        if not isinstance(exc, (ValueError, KeyError)) or "rasmc" not in type(exc).__module__:
+            text = f"{type(exc).__name__}: {text}"
+        row["status"], row["error"] = "failed", text.splitlines()[0][:500]
+        if os.environ.get("RASMC_STUDY_TRACEBACK"):
+            row["error"] += "\n" + traceback.format_exc()
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
+
+
+def _worker_init() -> None:
+    # Ctrl-C goes to the parent, which stops the pool; a worker must not turn it into a
+    # failed row.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# ------------------------------------------------------------------------- table
+def _part_path(out: Path, index: int) -> Path:
+    return out / "parts" / f"run_{index:06d}.parquet"
+
+
+def _write_part(out: Path, row: dict) -> None:
+    import pandas as pd
+
+    path = _part_path(out, int(row["run"]))
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    pd.DataFrame([row]).to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def _done(out: Path) -> set[int]:
+    folder = out / "parts"
+    if not folder.is_dir():
+        return set()
+    return {int(p.stem.split("_")[1]) for p in folder.glob("run_*.parquet")}
+
+
+def read_table(path: str | os.PathLike):
+    """A study's table as a pandas DataFrame, sorted by run.
+
+    Args:
+        path: ``table.parquet``, ``table.csv``, or a study output folder (its parts are
+            read if the table was not consolidated yet).
+
+    Raises:
+        StudyError: nothing readable there.
+    """
+    import pandas as pd
+
+    p = Path(path)
+    if p.is_dir():
+        if (p / "parts").is_dir() and any((p / "parts").glob("run_*.parquet")):
+            frames = [pd.read_parquet(f) for f in sorted((p / "parts").glob("run_*.parquet"))]
+            return pd.concat(frames, ignore_index=True).sort_values("run", ignore_index=True)
+        if (p / "table.parquet").exists():
+            p = p / "table.parquet"
+        else:
+            raise StudyError("", f"{str(p)!r} holds no study table (table.parquet or parts/)")
+    if not p.exists():
+        raise StudyError("", f"study table not found: {str(p)!r}")
+    if p.suffix == ".csv":
+        return pd.read_csv(p).sort_values("run", ignore_index=True)
+    try:
+        return pd.read_parquet(p).sort_values("run", ignore_index=True)
+    except Exception as exc:
+        raise StudyError("", f"{str(p)!r} is not a study table: {exc}") from None
+
+
+def _consolidate(out: Path, csv: bool) -> Any:
+    import pandas as pd
+
+    if not _done(out):
+        return pd.DataFrame()
+    table = read_table(out)
+    first = ["run", "seed", "controller", "status", "error"]
+    cols = [c for c in first if c in table] + [c for c in table if c not in first]
+    table = table[cols]
+    tmp = out / f"table.parquet.tmp{os.getpid()}"
+    table.to_parquet(tmp, index=False)
+    os.replace(tmp, out / "table.parquet")
+    if csv:
+        table.to_csv(out / "table.csv", index=False)
+    return table
+
+
+# ---------------------------------------------------------------------- progress
+class StudyProgress:
+    """A one-line progress report on stderr: runs done, failed, elapsed and ETA."""
+
+    def __init__(self, total: int, already: int = 0, stream=None, min_interval: float = 0.2):
+        self.total = total
+        self.done = already
+        self.failed = 0
+        self._todo = total - already
+        self._start = time.perf_counter()
+        self.stream = stream if stream is not None else sys.stderr
+        self.min_interval = min_interval
+        self._last = -math.inf
+
+    def __call__(self, row: dict) -> None:
+        self.done += 1
+        self.failed += row.get("status") != "ok"
+        now = time.perf_counter()
+        if self.done < self.total and now - self._last < self.min_interval:
+            return
+        self._last = now
+        elapsed = now - self._start
+        new = self.done - (self.total - self._todo)
+        eta = elapsed / new * (self.total - self.done) if new else math.nan
+        width = 30
+        filled = int(round(width * self.done / max(self.total, 1)))
+        self.stream.write(
+            f"\r[{'#' * filled}{'-' * (width - filled)}] {self.done}/{self.total} runs, "
+            f"{self.failed} failed, elapsed {elapsed:.0f} s, ETA {eta:.0f} s "
+        )
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the line."""
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+# ----------------------------------------------------------------------- engines
+def _local(runs: list[RunSpec], workers: int, save: Callable[[RunSpec], str | None]) -> Iterator:
+    if workers <= 1:
+        for run in runs:
+            yield run_one(run, save(run))
+        return
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    pending: set = set()
+    queue = list(runs)
+    try:
+        while queue or pending:
+            while queue and len(pending) < 2 * workers:
+                run = queue.pop(0)
+                pending.add(pool.submit(run_one, run, save(run)))
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                yield fut.result()
+    finally:
+        for fut in pending:
+            fut.cancel()
+        pool.shutdown(wait=not pending, cancel_futures=True)
+
+
+def _dask(runs: list[RunSpec], scheduler: Any, save: Callable[[RunSpec], str | None]) -> Iterator:
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:  # pragma: no cover - depends on the installation
+        raise StudyError(
+            "study.dask",
+            "the Dask engine needs dask[distributed]: pip install 'rasmc[dask]'",
+        ) from None
+    own = not hasattr(scheduler, "submit")
+    client = Client(scheduler, set_as_default=False) if own else scheduler
+    try:
+        tag = uuid.uuid4().hex[:8]
+        futures = [
+            client.submit(run_one, run, save(run), pure=False, key=f"rasmc-{tag}-run-{run.index}")
+            for run in runs
+        ]
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            for fut in futures:
+                if not fut.done():
+                    fut.cancel()
+    finally:
+        if own:
+            client.close()
+
+
+@dataclass
+class StudyOutcome:
+    """What :func:`run_study` did.
+
+    Attributes:
+        plan: The expanded study.
+        out: The output folder.
+        table: The consolidated table (pandas DataFrame), one row per run.
+        executed: Indices of the runs this call did (the others were done before).
+        failed: Number of rows, over the whole table, whose status is not ``ok``.
+    """
+
+    plan: StudyPlan
+    out: Path
+    table: Any
+    executed: list[int]
+    failed: int
+
+
+def run_study(
+    study: Any,
+    out: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    scheduler: Any = None,
+    csv: bool = False,
+    results: bool = False,
+    progress: Callable[[dict], None] | bool | None = None,
+    limit: int | None = None,
+) -> StudyOutcome:
+    """Run (or resume) a study and write its table.
+
+    Args:
+        study: A :class:`~rasmc.study.StudySpec`, a study file or a shipped study's name.
+        out: Output folder: ``study.json``, ``study.toml`` (the plan), ``parts/``,
+            ``table.parquet`` (and ``table.csv``), ``runs/run_NNNNNN/`` with ``results``.
+        workers: Local processes (default: every core). Ignored with a scheduler.
+        scheduler: A Dask scheduler address (``tcp://HOST:PORT``) or a
+            ``dask.distributed.Client``; default: the study file's ``dask``, else local.
+        csv: Also write ``table.csv``.
+        results: Save each run's result folder (off by default: the table is the product).
+        progress: ``True`` for a progress bar on stderr, or a callable given each row.
+        limit: Do at most this many of the missing runs (then stop, resumable).
+
+    Returns:
+        The :class:`StudyOutcome`.
+
+    Raises:
+        StudyError: the study is invalid (before any run), or ``out`` holds another
+            study's runs.
+        KeyboardInterrupt: on Ctrl-C, after the finished runs are consolidated.
+    """
+    plan = plan_study(study)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "parts").mkdir(exist_ok=True)
+    manifest = plan.manifest()
+    mpath = out / "study.json"
+    if mpath.exists():
+        try:
+            old = json.loads(mpath.read_text())
+        except (OSError, ValueError):
+            old = {}
+        if old.get("fingerprint") != manifest["fingerprint"]:
+            raise StudyError(
+                "",
+                f"{str(out)!r} holds the runs of another study ({old.get('name')!r}, "
+                f"fingerprint {old.get('fingerprint')}; this one is "
+                f"{manifest['fingerprint']}): use another --out, or delete the folder",
+            )
+    else:
+        tmp = mpath.with_suffix(".tmp")
+        tmp.write_text(json.dumps(manifest, indent=2) + "\n")
+        os.replace(tmp, mpath)
+    done = _done(out)
+    todo = [r for r in plan.runs if r.index not in done]
+    if limit is not None:
+        todo = todo[: max(int(limit), 0)]
+    if scheduler is None:
+        scheduler = plan.study.study.dask
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if workers < 1:
+        raise StudyError("workers", f"must be ≥ 1, got {workers}")
+
+    def save(run: RunSpec) -> str | None:
+        return str(out / "runs" / f"run_{run.index:06d}") if results else None
+
+    bar = StudyProgress(len(plan.runs), len(done)) if progress is True else None
+    report = bar if bar is not None else (progress if callable(progress) else None)
+    executed: list[int] = []
+    engine = _dask(todo, scheduler, save) if scheduler else _local(todo, workers, save)
+    try:
+        for row in engine:
+            _write_part(out, row)
+            executed.append(int(row["run"]))
+            if report is not None:
+                report(row)
+    finally:
+        if bar is not None:
+            bar.close()
+        table = _consolidate(out, csv)
+    failed = int((table["status"] != "ok").sum()) if len(table) else 0
+    return StudyOutcome(plan, out, table, executed, failed)

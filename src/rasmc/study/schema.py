@@ -1,0 +1,479 @@
+r"""The study file: a base scenario, axes over its keys, controllers, and what to report.
+
+A study file is TOML, read by :func:`load_study`; it is checked with pydantic models, and
+every error names the key's path (``axis[1].count: ...``), what is allowed and what was
+given, with a close match for a misspelt key. Schema::
+
+    [study]
+    name = "paper_friction_mc"         # the default output folder is out/<name>
+    description = "..."
+    scenario = "paper_example1"        # *required*: a preset name or a scenario file
+                                       # (relative to this file)
+    seed = 0                           # the study seed: each run's seed is derived from
+                                       # it and the run's index
+    combine = "product"                # grid axes: product (default) | zip
+    controllers = ["rasmc", "pd_gravity"]   # the controller axis (default: the scenario's)
+    tolerance = 0.05                   # [rad]: "within tolerance" is tail max|e| ≤ this
+    dask = "tcp://10.0.0.5:8786"       # run on this Dask scheduler (default: local)
+    [study.set]                        # overrides of the base scenario, as `rasmc run --set`
+    "simulation.duration" = 3.0
+
+    [[axis]]                           # a grid axis: a list of values
+    key = "plant.coulomb[0]"           # a scenario key path; [i] indexes a list
+    values = [0.7, 1.0, 1.3]
+    name = "xi1"                       # the table's column (default: the key)
+    op = "set"                         # set | scale (multiply the scenario's value)
+    group = "g1"                       # axes of one group are zipped; groups combine as
+                                       # a product (default: every axis its own group)
+
+    [[axis]]                           # a sampled axis
+    key = "plant.viscous[1]"
+    distribution = "uniform"           # uniform (low, high) | normal (mean, std) |
+    low = 0.1                          # log_uniform (low > 0, high) | choice (values)
+    high = 0.7
+    size = 2                           # draw a list of `size` numbers per run (optional)
+    count = 50                         # *required*: number of samples
+    seed = 1                           # *required*
+
+    [controllers.pd_stiff]             # a named controller variant for the axis
+    kind = "pd_gravity"                # one of rasmc.study.CONTROLLER_KINDS
+    kp = 80.0                          # its options (pd_gravity, slotine_li: kp/kd;
+    kd = 15.0                          # any kind: set = { "controller.c" = 5.0 })
+
+    [match]                            # "which setting comes closest to these figures"
+    axis = "example"                   # the column whose values have targets
+    metric = "tail_max_abs_error"      # a per-joint metric
+    [match.targets]
+    "0.0" = [0.038, 0.053]             # axis value (as text) -> the figures per joint
+
+Sampled axes are drawn jointly (all with the same ``count``: sample ``i`` takes the ``i``-th
+draw of each) and the samples combine as a product with the grid and the controllers.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+
+from rasmc.exceptions import StudyError
+
+if sys.version_info >= (3, 11):  # pragma: no cover - depends on the interpreter
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "CONTROLLER_KINDS",
+    "DISTRIBUTIONS",
+    "AxisSpec",
+    "ControllerSpec",
+    "MatchSpec",
+    "StudySpec",
+    "load_study",
+]
+
+#: The controllers a study can put on its controller axis (and ``kind`` of a variant).
+CONTROLLER_KINDS: dict[str, str] = {
+    "scenario": "the base scenario's controller, as written",
+    "rasmc": "the paper's law in the scenario's form (boundary layer or sign)",
+    "rasmc_boundary_layer": "the paper's law, boundary-layer form (eqs. 23-25)",
+    "rasmc_sign": "the paper's law, sign form (eqs. 10-12)",
+    "rasmc_fixed": "the paper's law with adapt = false (θ̂_E frozen at θ̂_E(0))",
+    "slotine_li": "Slotine-Li adaptive control on the same partition and estimates",
+    "computed_torque": "computed torque on the controller's initial model [θ̂_E(0); θ̂_R]",
+    "computed_torque_urdf": "computed torque on the URDF's (nominal) model",
+    "pd_gravity": "PD + gravity compensation on the controller's initial model",
+}
+#: The distributions an axis can sample, with their parameters.
+DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
+    "uniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "log_uniform": ("low", "high"),
+    "choice": ("values",),
+}
+_SAMPLE_KEYS = ("low", "high", "mean", "std")
+
+
+def _known_keys(model: type[BaseModel], data: Any, where: str) -> Any:
+    """Refuse a key the model does not have, with a close match and the valid keys."""
+    if isinstance(data, Mapping):
+        allowed = sorted(model.model_fields)
+        for key in data:
+            if key not in allowed:
+                close = difflib.get_close_matches(str(key), allowed, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ValueError(
+                    f"unknown key {key!r}{hint}; valid keys in {where}: {', '.join(allowed)}"
+                )
+    return data
+
+
+class AxisSpec(BaseModel):
+    """One axis: a scenario key path and a list of values or a distribution."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    key: str
+    name: str | None = None
+    op: Literal["set", "scale"] = "set"
+    group: str | None = None
+    values: list[Any] | None = None
+    distribution: str | None = None
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = None
+    size: int | None = None
+    count: int | None = None
+    seed: int | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keys(cls, data: Any) -> Any:
+        return _known_keys(cls, data, "[[axis]]")
+
+    @field_validator("key")
+    @classmethod
+    def _key(cls, v: str) -> str:
+        if not v or v.strip() != v or ".." in v or v.startswith(".") or v.endswith("."):
+            raise ValueError(
+                f"must be a scenario key path such as 'plant.coulomb' or "
+                f"'plant.disturbance[0].amplitude', got {v!r}"
+            )
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self) -> AxisSpec:
+        d = self.distribution
+        if d is None:
+            if self.values is None:
+                raise ValueError(
+                    f"axis {self.key!r} needs either values = [...] (a grid) or a "
+                    f"distribution ({', '.join(DISTRIBUTIONS)}) with count and seed"
+                )
+            if not self.values:
+                raise ValueError(f"axis {self.key!r}: values is empty; give at least one value")
+            extra = [k for k in (*_SAMPLE_KEYS, "size", "count", "seed") if getattr(self, k)]
+            if extra:
+                raise ValueError(
+                    f"axis {self.key!r} is a grid (values = [...]); {', '.join(extra)} "
+                    "belong to a distribution"
+                )
+            return self
+        if d not in DISTRIBUTIONS:
+            close = difflib.get_close_matches(d, DISTRIBUTIONS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(
+                f"axis {self.key!r}: distribution must be one of {', '.join(DISTRIBUTIONS)}"
+                f"{hint}, got {d!r}"
+            )
+        for k in ("count", "seed"):
+            if getattr(self, k) is None:
+                raise ValueError(
+                    f"axis {self.key!r}: a {d} distribution needs {k} (count = number of "
+                    "samples, seed = an integer, so that the study is reproducible)"
+                )
+        if self.count < 1:
+            raise ValueError(f"axis {self.key!r}: count must be ≥ 1, got {self.count}")
+        if self.size is not None and self.size < 1:
+            raise ValueError(f"axis {self.key!r}: size must be ≥ 1, got {self.size}")
+        need = DISTRIBUTIONS[d]
+        missing = [k for k in need if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"axis {self.key!r}: a {d} distribution needs {', '.join(missing)}")
+        foreign = [
+            k for k in (*_SAMPLE_KEYS, "values") if k not in need and getattr(self, k) is not None
+        ]
+        if foreign:
+            raise ValueError(
+                f"axis {self.key!r}: a {d} distribution takes {', '.join(need)}, not "
+                f"{', '.join(foreign)}"
+            )
+        if d == "choice" and not self.values:
+            raise ValueError(f"axis {self.key!r}: choice needs a non-empty values list")
+        for k in ("low", "high", "mean", "std"):
+            x = getattr(self, k)
+            if x is not None and not math.isfinite(x):
+                raise ValueError(f"axis {self.key!r}: {k} must be finite, got {x}")
+        if d in ("uniform", "log_uniform") and not self.low < self.high:
+            raise ValueError(
+                f"axis {self.key!r}: needs low < high, got low = {self.low}, high = {self.high}"
+            )
+        if d == "log_uniform" and self.low <= 0:
+            raise ValueError(f"axis {self.key!r}: log_uniform needs low > 0, got {self.low}")
+        if d == "normal" and self.std <= 0:
+            raise ValueError(f"axis {self.key!r}: normal needs std > 0, got {self.std}")
+        return self
+
+    @property
+    def column(self) -> str:
+        """The column of the table that holds this axis' value."""
+        return self.name or self.key
+
+    @property
+    def sampled(self) -> bool:
+        """Whether the axis draws from a distribution (else it is a grid)."""
+        return self.distribution is not None
+
+
+class ControllerSpec(BaseModel):
+    """A named controller variant: a kind and its options."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: str
+    kp: float | list[float] | None = None
+    kd: float | list[float] | None = None
+    set: dict[str, Any] = {}
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keys(cls, data: Any) -> Any:
+        return _known_keys(cls, data, "[controllers.NAME]")
+
+    @field_validator("kind")
+    @classmethod
+    def _kind(cls, v: str) -> str:
+        if v not in CONTROLLER_KINDS:
+            close = difflib.get_close_matches(v, CONTROLLER_KINDS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ValueError(f"must be one of {', '.join(CONTROLLER_KINDS)}{hint}, got {v!r}")
+        return v
+
+
+class MatchSpec(BaseModel):
+    """Targets for "which setting comes closest": ``axis`` value → figures per joint."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    axis: str
+    metric: str = "tail_max_abs_error"
+    targets: dict[str, list[float]]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keys(cls, data: Any) -> Any:
+        return _known_keys(cls, data, "[match]")
+
+    @field_validator("targets")
+    @classmethod
+    def _targets(cls, v: dict[str, list[float]]) -> dict[str, list[float]]:
+        if not v:
+            raise ValueError("needs at least one target: axis value = [figures per joint]")
+        for k, figures in v.items():
+            if not figures or not all(math.isfinite(x) and x > 0 for x in figures):
+                raise ValueError(f"target {k!r} must be a list of positive numbers, got {figures}")
+        return v
+
+
+class StudyHeader(BaseModel):
+    """The ``[study]`` table."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = "study"
+    description: str = ""
+    scenario: str
+    seed: int = 0
+    combine: Literal["product", "zip"] = "product"
+    controllers: list[str] | None = None
+    tolerance: float | None = None
+    dask: str | None = None
+    set: dict[str, Any] = {}
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keys(cls, data: Any) -> Any:
+        return _known_keys(cls, data, "[study]")
+
+    @field_validator("controllers")
+    @classmethod
+    def _controllers(cls, v: list[str] | None) -> list[str] | None:
+        if v is not None and not v:
+            raise ValueError("is empty; give at least one controller (or leave it out)")
+        if v is not None and len(set(v)) != len(v):
+            raise ValueError(f"names a controller twice: {v}")
+        return v
+
+    @field_validator("tolerance")
+    @classmethod
+    def _tolerance(cls, v: float | None) -> float | None:
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise ValueError(f"must be a positive number [rad], got {v}")
+        return v
+
+    @field_validator("dask")
+    @classmethod
+    def _dask(cls, v: str | None) -> str | None:
+        if v is not None and not v.startswith(("tcp://", "tls://", "inproc://", "ws://")):
+            raise ValueError(f"must be a scheduler address such as 'tcp://HOST:8786', got {v!r}")
+        return v
+
+
+class StudySpec(BaseModel):
+    """A whole study file (see the module documentation)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    study: StudyHeader
+    axis: list[AxisSpec] = []
+    controllers: dict[str, ControllerSpec] = {}
+    match: MatchSpec | None = None
+    #: The folder of the study file (relative scenario paths start there).
+    base_dir: str = "."
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keys(cls, data: Any) -> Any:
+        data = _known_keys(cls, data, "the top level of a study file")
+        if isinstance(data, Mapping) and "study" not in data:
+            raise ValueError("a study file needs a [study] table with at least scenario = ...")
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> StudySpec:
+        columns = [a.column for a in self.axis]
+        dup = sorted({c for c in columns if columns.count(c) > 1})
+        if dup:
+            raise ValueError(f"two axes share the column {dup[0]!r}; give one a name = ...")
+        reserved = {"controller", "run", "seed", "status", "error"}
+        bad = sorted(reserved.intersection(columns))
+        if bad:
+            raise ValueError(f"axis column {bad[0]!r} is reserved; give the axis another name")
+        counts = {a.count for a in self.axis if a.sampled}
+        if len(counts) > 1:
+            raise ValueError(
+                "sampled axes are drawn jointly and need the same count; got counts "
+                + ", ".join(f"{a.key} = {a.count}" for a in self.axis if a.sampled)
+            )
+        if self.study.combine == "zip":
+            sizes = {len(a.values) for a in self.axis if not a.sampled}
+            if len(sizes) > 1:
+                raise ValueError(
+                    "combine = 'zip' needs grid axes of one length; got "
+                    + ", ".join(f"{a.key}: {len(a.values)}" for a in self.axis if not a.sampled)
+                )
+        for name, group in self.groups().items():
+            sizes = {len(a.values) for a in group}
+            if len(sizes) > 1:
+                raise ValueError(
+                    f"the axes of group {name!r} are zipped and need one length; got "
+                    + ", ".join(f"{a.key}: {len(a.values)}" for a in group)
+                )
+        for name in self.controllers:
+            if name in CONTROLLER_KINDS:
+                raise ValueError(
+                    f"[controllers.{name}] would hide the built-in controller {name!r}; "
+                    "choose another name"
+                )
+        known = [*CONTROLLER_KINDS, *self.controllers]
+        for name in self.study.controllers or []:
+            if name not in known:
+                close = difflib.get_close_matches(name, known, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise ValueError(
+                    f"study.controllers: unknown controller {name!r}{hint}; built in: "
+                    f"{', '.join(CONTROLLER_KINDS)}; or define [controllers.{name}]"
+                )
+        if self.match is not None and self.match.axis not in columns:
+            raise ValueError(
+                f"match.axis: {self.match.axis!r} is not an axis column; the axes are: "
+                f"{', '.join(columns) or '(none)'}"
+            )
+        return self
+
+    def groups(self) -> dict[str, list[AxisSpec]]:
+        """The grid axes by group (each axis is its own group unless it names one)."""
+        out: dict[str, list[AxisSpec]] = {}
+        for i, a in enumerate(self.axis):
+            if a.sampled:
+                continue
+            if self.study.combine == "zip":
+                key = "zip"
+            else:
+                key = a.group if a.group is not None else f"#{i}"
+            out.setdefault(key, []).append(a)
+        return out
+
+
+def _loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("function-after", "function-before"):
+            continue
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _message(err: ValidationError) -> tuple[str, str]:
+    e = err.errors()[0]
+    msg = str(e.get("msg", ""))
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            msg = msg[len(prefix) :]
+    path = _loc(tuple(p for p in e.get("loc", ()) if not str(p).startswith("function")))
+    if e.get("type") not in ("value_error", "assertion_error"):
+        given = e.get("input")
+        msg = f"{msg}, got {given!r}" if "input" in e and not isinstance(given, dict) else msg
+    return path, msg
+
+
+def study_from_dict(data: Mapping[str, Any], base_dir: str | os.PathLike = ".") -> StudySpec:
+    """Check a study given as a mapping (the content of a study file).
+
+    Raises:
+        StudyError: an unknown key, a missing or wrong value; the message starts with the
+            key's path.
+    """
+    try:
+        return StudySpec.model_validate({**dict(data), "base_dir": str(base_dir)})
+    except ValidationError as err:
+        path, msg = _message(err)
+        raise StudyError(path, msg) from None
+
+
+def load_study(source: str | os.PathLike | Mapping[str, Any]) -> StudySpec:
+    """Read and check a study file (or a shipped study's name, see :func:`list_studies`).
+
+    The scenario's key paths are checked later, by :func:`rasmc.study.plan_study`, against
+    the scenario itself.
+
+    Raises:
+        StudyError: the file is missing or not TOML, or a key or value is wrong.
+    """
+    if isinstance(source, StudySpec):
+        return source
+    if isinstance(source, Mapping):
+        return study_from_dict(source)
+    path = Path(os.fspath(source))
+    text = os.fspath(source)
+    if not path.exists() and not text.endswith(".toml") and "/" not in text:
+        from rasmc.study.presets_index import list_studies, study_path
+
+        if text in list_studies():
+            path = study_path(text)
+        else:
+            raise StudyError(
+                "",
+                f"{text!r} is neither a study file nor a shipped study; shipped studies: "
+                f"{', '.join(list_studies())}",
+            )
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise StudyError("", f"study file not found: {str(path)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise StudyError("", f"cannot read study file {str(path)!r}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError("", f"{str(path)!r} is not valid TOML: {exc}") from None
+    return study_from_dict(raw, path.parent)
