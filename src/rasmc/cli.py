@@ -8,6 +8,8 @@
     rasmc robots [--json]
     rasmc presets
     rasmc viz RESULT_DIR [--html FILE] [--speed S] [--open]
+    rasmc study FILE [--out DIR] [--workers N] [--scheduler tcp://HOST:PORT] [--csv]
+    rasmc study report TABLE [--out DIR] [--tolerance RAD]
 
 ``SCENARIO`` is a TOML file or a preset name (``rasmc presets`` lists them); ``ROBOT`` is a
 project robot, an example-robot-data name or a URDF path. Exit status: 0 success, 1 the run
@@ -468,6 +470,53 @@ def _cmd_viz(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_study(args: argparse.Namespace) -> int:
+    """``rasmc study FILE --out DIR`` runs (or resumes); ``rasmc study report TABLE`` draws."""
+    from rasmc.study import load_study, run_study, write_report
+
+    if args.file == "report":
+        if not args.table:
+            _error("rasmc: error: 'rasmc study report TABLE' needs the table (or its folder)")
+            return EXIT_USAGE
+        page = write_report(args.table, args.out, tolerance=args.tolerance)
+        _say(args, f"Wrote {page} and its figures")
+        return EXIT_OK
+    if args.table:
+        _error(f"rasmc: error: unexpected argument {args.table!r} (did you mean 'study report'?)")
+        return EXIT_USAGE
+    study = load_study(args.file)
+    out = Path(args.out) if args.out else Path("out") / study.study.name
+    wanted = args.progress if args.progress is not None else sys.stderr.isatty()
+    _say(args, f"Study {study.study.name!r} -> {out}")
+    try:
+        outcome = run_study(
+            study,
+            out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            csv=args.csv,
+            results=args.results,
+            progress=bool(wanted and not args.quiet),
+        )
+    except KeyboardInterrupt:
+        _error(
+            f"rasmc: interrupted; finished runs are kept in {str(out)!r}: run the same "
+            "command again to do the missing ones"
+        )
+        return EXIT_INTERRUPTED
+    table = outcome.table
+    _say(
+        args,
+        f"{len(table)}/{len(outcome.plan.runs)} runs in {out / 'table.parquet'} "
+        f"({len(outcome.executed)} run now, {outcome.failed} not ok)",
+    )
+    if not args.quiet and len(table):
+        from rasmc.study.report import summary
+
+        _say(args, summary(table, study.study.tolerance).to_string(float_format="%.4g"))
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------ parser
 def _add_progress(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
@@ -607,6 +656,25 @@ def build_parser() -> argparse.ArgumentParser:
         help="live: seconds to wait for a browser to connect (120)",
     )
     p.set_defaults(func=_cmd_viz)
+
+    p = sub.add_parser(
+        "study",
+        help="robustness study: a grid or Monte Carlo over scenario keys (or 'study report')",
+        description="Run a study file (grids and distributions over scenario keys, "
+        "controllers as one more axis) and write one table row per run to OUT/table.parquet, "
+        "appended as runs finish: run the same command again to resume. "
+        "'rasmc study report TABLE' writes the figures and report.html.",
+    )
+    p.add_argument("file", metavar="FILE", help="a study file (TOML), a shipped study, or 'report'")
+    p.add_argument("table", nargs="?", metavar="TABLE", help="with 'report': the table or folder")
+    p.add_argument("-o", "--out", metavar="DIR", help="output folder (default: out/<name>)")
+    p.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask scheduler")
+    p.add_argument("--csv", action="store_true", help="also write table.csv")
+    p.add_argument("--results", action="store_true", help="also save each run's result folder")
+    p.add_argument("--tolerance", type=_positive_float, metavar="RAD", help="report: tolerance")
+    _add_progress(p)
+    p.set_defaults(func=_cmd_study)
     return parser
 
 

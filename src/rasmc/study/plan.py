@@ -187,6 +187,14 @@ class StudyPlan:
         )
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def _match(self) -> dict:
+        match = self.study.match.model_dump()
+        # The axes zipped with the matched one vary with it: they are not part of a setting.
+        for group in self.study.groups().values():
+            if match["axis"] in [a.column for a in group]:
+                match["together"] = [a.column for a in group]
+        return match
+
     def manifest(self) -> dict:
         """What ``study.json`` in the output folder holds (read by the report)."""
         s = self.study.study
@@ -199,7 +207,7 @@ class StudyPlan:
             "sampled_axes": [a.column for a in self.study.axis if a.sampled],
             "controllers": sorted({r.controller for r in self.runs}),
             "tolerance": s.tolerance,
-            "match": None if self.study.match is None else self.study.match.model_dump(),
+            "match": None if self.study.match is None else self._match(),
             "scenario": self.runs[0].scenario if self.runs else s.scenario,
         }
 

@@ -333,7 +333,7 @@ def _dask(runs: list[RunSpec], scheduler: Any, save: Callable[[RunSpec], str | N
             "the Dask engine needs dask[distributed]: pip install 'rasmc[dask]'",
         ) from None
     own = not hasattr(scheduler, "submit")
-    client = Client(scheduler, set_as_default=False) if own else scheduler
+    client = Client(scheduler) if own else scheduler
     try:
         tag = uuid.uuid4().hex[:8]
         futures = [
