@@ -22,6 +22,7 @@ def test_the_four_notebooks_are_there():
         "02_any_urdf.ipynb",
         "03_boundary_layer.ipynb",
         "04_parameter_convergence.ipynb",
+        "06_studies.ipynb",
     ]
 
 
