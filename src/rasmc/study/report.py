@@ -214,6 +214,9 @@ def _figures(table, axes: list[str], out: Path, tolerance, sampled: set[str]) ->
         fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(controllers) + 2), 4))
         data = [ok[ok["controller"] == n][_METRIC].to_numpy() for n in controllers]
         ax.boxplot(data, showfliers=True)
+        if tolerance is not None:
+            ax.axhline(tolerance, color="k", ls="--", lw=1, label=f"tolerance {tolerance:g} rad")
+            ax.legend(fontsize=8)
         ax.set_xticks(range(1, len(controllers) + 1), controllers, rotation=20, fontsize=8)
         ax.set_yscale("log")
         ax.set_ylabel("tail max|e| [rad]")
