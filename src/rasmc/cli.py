@@ -472,7 +472,7 @@ def _cmd_viz(args: argparse.Namespace) -> int:
 
 def _cmd_study(args: argparse.Namespace) -> int:
     """``rasmc study FILE --out DIR`` runs (or resumes); ``rasmc study report TABLE`` draws."""
-    from rasmc.study import load_study, run_study, write_report
+    from rasmc.study import load_study, plan_study, run_study, write_report
 
     if args.file == "report":
         if not args.table:
@@ -485,6 +485,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
         _error(f"rasmc: error: unexpected argument {args.table!r} (did you mean 'study report'?)")
         return EXIT_USAGE
     study = load_study(args.file)
+    plan_study(study)  # refuse a bad study (key paths, controllers) before saying anything
     out = Path(args.out) if args.out else Path("out") / study.study.name
     wanted = args.progress if args.progress is not None else sys.stderr.isatty()
     _say(args, f"Study {study.study.name!r} -> {out}")

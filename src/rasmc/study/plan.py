@@ -390,7 +390,7 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
             base.with_overrides({section: data[section]})
         except ScenarioError as exc:
             if "unknown key" in str(exc) or "is required" in str(exc):
-                raise StudyError(f"axis[{i}].key", f"{axis.key!r}: {exc}") from None
+                raise StudyError(f"axis[{i}].key", str(exc)) from None
     for name in controllers:
         kind, options = _controller_of(study, name)
         try:
