@@ -291,6 +291,10 @@ def test_killed_study_resumes_and_runs_each_run_exactly_once(tmp_path):
 
 # ------------------------------------------------------------------ CLI, report
 def test_cli_study_and_report(tmp_path, capsys):
+    assert main(["study", "--help"]) == 0
+    assert "usage: rasmc study" in capsys.readouterr().out
+    assert main(["study", "report"]) == 2  # the table is missing
+    assert "needs the table" in capsys.readouterr().err
     study = {
         "study": {
             "name": "cli",

@@ -393,6 +393,7 @@ def run_study(
             ``dask.distributed.Client``; default: the study file's ``dask``, else local.
         csv: Also write ``table.csv``.
         results: Save each run's result folder (off by default: the table is the product).
+            With Dask, each worker writes it on its own file system.
         progress: ``True`` for a progress bar on stderr, or a callable given each row.
         limit: Do at most this many of the missing runs (then stop, resumable).
 
