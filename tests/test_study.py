@@ -166,6 +166,17 @@ def test_a_bad_value_is_a_failed_row_with_its_message(tmp_path):
     assert outcome.failed == 1
 
 
+def test_a_diverging_run_is_a_diverged_row(tmp_path):
+    study = {
+        "study": {"scenario": "paper_example1", "set": SHORT},
+        "axis": [{"key": "simulation.max_velocity", "values": [100.0, 0.05]}],
+    }
+    t = run_study(study_from_dict(study), tmp_path / "out", workers=1).table
+    assert list(t["status"]) == ["ok", "diverged"]
+    assert "diverged" in t["error"][1] and "0.05" in t["error"][1]
+    assert t["t_end_s"][1] < 0.3 and t["t_end_s"][0] == pytest.approx(0.3)
+
+
 def test_study_file_round_trip_and_shipped_studies(tmp_path):
     path = write_toml(tmp_path / "s.toml", tiny_study())
     assert load_study(path) == study_from_dict(tiny_study(), tmp_path)
