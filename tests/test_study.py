@@ -207,6 +207,29 @@ def test_plan_expands_grid_samples_and_controllers():
     assert s.plant["noise"]["seed"] == plan.runs[5].seed
 
 
+def test_distributions_are_seeded_and_in_range():
+    axes = [
+        {"key": "controller.c", "distribution": "log_uniform", "low": 1.0, "high": 100.0},
+        {"key": "controller.delta", "distribution": "normal", "mean": 2.0, "std": 0.1},
+        {"key": "controller.phi", "distribution": "choice", "values": [0.2, 0.4]},
+        {"key": "plant.coulomb", "distribution": "uniform", "low": 0.5, "high": 1.5, "size": 2},
+    ]
+    for i, a in enumerate(axes):
+        a.update(count=400, seed=i)
+    spec = {"study": {"scenario": "paper_example1", "set": SHORT}, "axis": axes}
+    runs = plan_study(study_from_dict(spec)).runs
+    c = np.array([r.values["controller.c"] for r in runs])
+    assert c.min() >= 1.0 and c.max() <= 100.0
+    assert abs(np.median(np.log10(c)) - 1.0) < 0.15  # uniform in log: median near 10
+    delta = np.array([r.values["controller.delta"] for r in runs])
+    assert abs(delta.mean() - 2.0) < 0.03 and abs(delta.std() - 0.1) < 0.02
+    assert {r.values["controller.phi"] for r in runs} == {0.2, 0.4}
+    coulomb = np.array([r.values["plant.coulomb"] for r in runs])
+    assert coulomb.shape == (400, 2) and coulomb.min() >= 0.5 and coulomb.max() <= 1.5
+    again = plan_study(study_from_dict(spec)).runs
+    assert [r.values for r in again] == [r.values for r in runs]
+
+
 def test_zip_groups_and_scale():
     study = {
         "study": {"scenario": "paper_example2", "set": SHORT},
