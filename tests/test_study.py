@@ -399,3 +399,18 @@ def test_manifest_is_written(tmp_path):
     manifest = json.loads((tmp_path / "o" / "study.json").read_text())
     assert manifest["n_runs"] == 8 and manifest["axes"] == ["controller.phi", "xi2", "sample"]
     assert outcome.executed == [0, 1] and len(outcome.table) == 2
+
+
+def test_progress_line_counts_runs_failures_and_eta():
+    import io
+
+    from rasmc.study.runner import StudyProgress
+
+    stream = io.StringIO()
+    bar = StudyProgress(total=4, already=1, stream=stream, min_interval=0.0)
+    bar({"status": "ok"})
+    bar({"status": "failed"})
+    bar.close()
+    text = stream.getvalue()
+    assert "2/4 runs, 0 failed" in text and "3/4 runs, 1 failed" in text and "ETA" in text
+    assert text.endswith("\n")
