@@ -5,7 +5,8 @@ Run: python benchmarks/bench_study.py [--workers 2] [--runs 8] [--duration 2.0]
 The study is the paper's Example 1 with the true Coulomb friction on a grid, each run
 ``--duration`` simulated seconds. Both timings are taken in the same run, one after the
 other (1 worker first, then N), each on a fresh output folder, so the ratio is what to
-compare across machines. On a machine that others load at the same time, the ratio drops.
+compare across machines. On a machine that others load at the same time, the ratio drops:
+the load averages printed beside the timings say how busy the machine was.
 """
 
 from __future__ import annotations
@@ -38,13 +39,15 @@ def study(runs: int, duration: float):
     )
 
 
-def timed(spec, workers: int) -> float:
+def timed(spec, workers: int) -> tuple[float, float]:
+    """Wall time [s] and the load average of the last minute before the timing."""
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         outcome = run_study(spec, os.path.join(tmp, "out"), workers=workers)
         elapsed = time.perf_counter() - t0
     assert (outcome.table["status"] == "ok").all()
-    return elapsed
+    return elapsed, load
 
 
 def main() -> None:
@@ -54,11 +57,11 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=2.0)
     args = parser.parse_args()
     spec = study(args.runs, args.duration)
-    one = timed(spec, 1)
-    many = timed(spec, args.workers)
+    one, load1 = timed(spec, 1)
+    many, load2 = timed(spec, args.workers)
     print(f"{args.runs} runs of {args.duration:g} s (Example 1), {os.cpu_count()} cores")
-    print(f"  1 worker : {one:7.2f} s")
-    print(f"  {args.workers} workers: {many:7.2f} s")
+    print(f"  1 worker : {one:7.2f} s   (load average before: {load1:.1f})")
+    print(f"  {args.workers} workers: {many:7.2f} s   (load average before: {load2:.1f})")
     print(f"  speed-up : {one / many:7.2f}x  (ideal {args.workers}x)")
 
 
