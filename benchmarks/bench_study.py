@@ -39,15 +39,15 @@ def study(runs: int, duration: float):
     )
 
 
-def timed(spec, workers: int) -> tuple[float, float]:
-    """Wall time [s] and the load average of the last minute before the timing."""
+def timed(spec, workers: int) -> tuple[float, float, float]:
+    """Wall time [s], the load average before it, and the runs' summed wall time [s]."""
     load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         outcome = run_study(spec, os.path.join(tmp, "out"), workers=workers)
         elapsed = time.perf_counter() - t0
     assert (outcome.table["status"] == "ok").all()
-    return elapsed, load
+    return elapsed, load, float(outcome.table["wall_time_s"].sum())
 
 
 def main() -> None:
@@ -57,12 +57,24 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=2.0)
     args = parser.parse_args()
     spec = study(args.runs, args.duration)
-    one, load1 = timed(spec, 1)
-    many, load2 = timed(spec, args.workers)
+    one, load1, _ = timed(spec, 1)
+    many, load2, busy = timed(spec, args.workers)
     print(f"{args.runs} runs of {args.duration:g} s (Example 1), {os.cpu_count()} cores")
     print(f"  1 worker : {one:7.2f} s   (load average before: {load1:.1f})")
     print(f"  {args.workers} workers: {many:7.2f} s   (load average before: {load2:.1f})")
     print(f"  speed-up : {one / many:7.2f}x  (ideal {args.workers}x)")
+    # Runs in flight at once (sum of the runs' wall times over the study's): ~N when the N
+    # workers overlap, whatever CPU share the machine gives them.
+    print(f"  overlap  : {busy / many:7.2f} runs in flight on average")
+    if hasattr(os, "sched_getaffinity") and os.path.exists(
+        "/proc/sys/kernel/sched_autogroup_enabled"
+    ):
+        with open("/proc/sys/kernel/sched_autogroup_enabled") as f:
+            if f.read().strip() == "1" and max(load1, load2) > os.cpu_count():
+                print(
+                    "  note: autogroup scheduling is on and the machine is loaded: this "
+                    "session's processes share one CPU share, so the speed-up is capped"
+                )
 
 
 if __name__ == "__main__":
