@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
 import pytest
 
+from claims import independent_run, tail_max_error
 from rasmc import cli
 from rasmc.cli import main
 from rasmc.results import load_result
@@ -198,7 +200,16 @@ def test_paper_prints_the_table(capsys, tmp_path):
         capsys, "paper", "--example", "2", "--out", str(out), "--duration", "0.3", "--no-figures"
     )
     assert code == 0, err
-    assert "paper" in stdout and "rasmc" in stdout and "q2" in stdout and "0.120" in stdout
+    assert "paper" in stdout and "rasmc" in stdout
+    # each joint's row: the paper's figure, then this run's precision, which must be the one
+    # of the independent Section V implementation over the run's last sixth (0.25–0.3 s)
+    ref = independent_run(2, 0.3)
+    expected = tail_max_error(ref["q"], ref["t"], window=(0.25, 0.3))
+    for i, paper_value in enumerate((0.058, 0.120)):
+        row = re.search(rf"^q{i + 1}\s+([0-9.]+)\s+([0-9.]+)\s*$", stdout, flags=re.M)
+        assert row, stdout
+        assert float(row.group(1)) == paper_value
+        assert float(row.group(2)) == pytest.approx(expected[i], abs=5e-4 + 1e-12)
     assert {"result.npz", "metrics.json", "table.txt"} <= {p.name for p in out.iterdir()}
 
 
@@ -339,11 +350,14 @@ def test_viz_bad_speed(capsys, short_result):
 
 # ------------------------------------------------------------------ examples
 def test_examples_command_runs_and_writes(capsys, tmp_path):
-    code, out, _ = run(
-        capsys, "examples", "panda_fourier", "--duration", "0.5", "-o", str(tmp_path)
+    code, out, err = run(
+        capsys, "examples", "panda_fourier", "--duration", "0.5", "-o", str(tmp_path), "--progress"
     )
     assert code == 0
     assert "computed_torque" in out and "rasmc" in out
+    # One progress bar per controller's run, each under the example's name.
+    assert "panda_fourier: rasmc" in err and "panda_fourier: computed_torque" in err
+    assert all("100.0%" in bar for bar in err.split("panda_fourier: ")[1:])
     folder = tmp_path / "panda_fourier"
     for name in (
         "metrics.json",

@@ -186,7 +186,7 @@ def check_replay(browser, robot, path, t_end, shots, stem, min_pixels):
     browser.next_frames()
     end = browser.screenshot(shots / f"{stem}_t{t_end:g}.png")
     assert browser.evaluate("window.viewer.animator.playing") is False
-    browser.evaluate(hide_robot_js(viz._node_name(robot.name)))
+    browser.evaluate(hide_robot_js(viz.scene._node_name(robot.name)))
     browser.next_frames()
     empty = browser.screenshot(shots / f"{stem}_empty.png")
 
@@ -512,7 +512,7 @@ def test_primitives_and_scaled_mesh_files(tmp_path, ur5):
       <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
         <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
     </robot>"""
-    robot = rasmc.load_robot(xml)
+    robot = rasmc.load_robot(xml, allow_paths=[Path(stl).parent])  # an absolute mesh path
     path = viz.export_html(robot, [0.0, 1.0], [[0.0], [0.5]], tmp_path / "shapes.html")
     objects = {
         c["path"].rsplit("/", 1)[1]: c["object"]

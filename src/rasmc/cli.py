@@ -8,6 +8,7 @@
     rasmc robots [--json]
     rasmc presets
     rasmc viz RESULT_DIR [--html FILE] [--speed S] [--open]
+    rasmc examples [NAME ...] [--out DIR] [--duration S]
     rasmc study FILE [--out DIR] [--workers N] [--scheduler tcp://HOST:PORT] [--csv]
     rasmc study report TABLE [--out DIR] [--tolerance RAD]
 
@@ -163,6 +164,14 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _add_overwrite(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing non-empty output folder as a whole (else refused)",
+    )
+
+
 def _joint_list(text: str) -> list[str]:
     return [j.strip() for j in text.split(",") if j.strip()]
 
@@ -190,23 +199,60 @@ def _error(text: str) -> None:
 
 
 def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
+    return _cli_words(" ".join(str(exc).split()))
+
+
+#: The sub-command being run (set by :func:`main`), for the CLI's own words in messages.
+_command: str | None = None
+
+#: Advice in library messages that names an API keyword -> the CLI's words, per sub-command
+#: (``"*"``: any other). The library's messages stay written for Python callers.
+_CLI_HINTS: tuple[tuple[str, dict[str, str]], ...] = (
+    (
+        "pass fix_base=True",
+        {
+            "inspect": "pass --fix-base",
+            "run": "set fix_base = true in the scenario's [robot] section "
+            "(or --set robot.fix_base=true)",
+            "*": "pass --fix-base (rasmc inspect) or set robot.fix_base = true (a scenario)",
+        },
+    ),
+    ("write an HTML file with export_html()", {"*": "write an HTML file with --html FILE"}),
+    (
+        "or use Robot.from_example_robot_data(name)",
+        {"*": "or an example-robot-data name (rasmc robots lists them)"},
+    ),
+    (
+        "load its URDF with Robot.from_urdf(path, package_dirs=...) instead",
+        {"*": "give the path of its URDF file instead"},
+    ),
+    ("and load it with Robot.from_urdf", {"*": "and give the path of that URDF file"}),
+)
+
+
+def _cli_words(text: str) -> str:
+    """``text`` with the API advice of :data:`_CLI_HINTS` in the command line's words."""
+    for api, cli_words in _CLI_HINTS:
+        if api in text:
+            text = text.replace(api, cli_words.get(_command or "", cli_words["*"]))
+    return text
 
 
 # ----------------------------------------------------------------------- commands
 def _cmd_run(args: argparse.Namespace) -> int:
+    from rasmc.results import safe_folder_name
     from rasmc.scenario import load_scenario, run_scenario
 
     overrides = _parse_set(args.set or [])
     if args.duration is not None:
         overrides["simulation.duration"] = args.duration
     scenario = load_scenario(args.scenario, overrides=overrides or None)
-    out = Path(args.out) if args.out else Path("out") / scenario.name
+    out = Path(args.out) if args.out else Path("out") / safe_folder_name(scenario.name)
     bar = _progress_for(args, scenario.duration)
     figures = False if args.no_figures else None
     _say(args, f"Running {scenario.name!r} ({scenario.duration:g} s) -> {out}")
     try:
-        run = run_scenario(scenario, out, progress=bar, figures=figures)
+        run = run_scenario(scenario, out, progress=bar, figures=figures, overwrite=args.overwrite)
     except SimulationInterrupted as exc:
         return _interrupted(exc, out)
     except DivergenceError as exc:
@@ -235,6 +281,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
             duration=args.duration,
             figures=not args.no_figures,
             progress=bar,
+            overwrite=args.overwrite,
         )
     except SimulationInterrupted as exc:
         return _interrupted(exc, out)
@@ -403,17 +450,65 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: The names of :data:`rasmc.examples.EXAMPLES` (here so that ``--help`` imports nothing).
+EXAMPLE_NAMES = ("ur5_pick_and_place", "panda_fourier", "kinova_pick_and_drop")
+
+
+class _ExampleProgress:
+    """``progress(controller, fraction)`` of one example: one bar per controller's run."""
+
+    def __init__(self, args: argparse.Namespace, name: str, duration: float) -> None:
+        self.args, self.name, self.duration = args, name, duration
+        self.key: str | None = None
+        self.bar: ProgressBar | None = None
+
+    def __call__(self, key: str, fraction: float) -> None:
+        if key != self.key:
+            self.close()
+            self.key = key
+            self.bar = _progress_for(self.args, self.duration)
+            if self.bar is not None:
+                self.bar.stream.write(f"{self.name}: {key}\n")
+        if self.bar is not None:
+            self.bar(fraction)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
 def _cmd_examples(args: argparse.Namespace) -> int:
-    from rasmc.examples import EXAMPLES
+    from rasmc.examples import EXAMPLES, shortest_duration
+    from rasmc.exceptions import TrajectoryLimitError
 
     unknown = [n for n in args.names if n not in EXAMPLES]
     if unknown:
         raise ScenarioError("", f"unknown example(s) {unknown}; the examples are {list(EXAMPLES)}")
     for name in args.names or list(EXAMPLES):
         out = Path(args.out) / name
-        result = EXAMPLES[name](duration=args.duration, out=out)
-        print(result.summary())
-        print(f"Wrote {out}\n")
+        progress = _ExampleProgress(args, name, args.duration)
+        try:
+            result = EXAMPLES[name](duration=args.duration, out=out, progress=progress)
+        except TrajectoryLimitError as exc:
+            shortest = shortest_duration(name)
+            _error(
+                f"rasmc: error: {_one_line(exc)} The example's reference scales with --duration; "
+                f"the shortest that keeps it within the limits is --duration {shortest:g}."
+            )
+            return EXIT_USAGE
+        except SimulationInterrupted:
+            raise
+        except SimulationError as exc:
+            _error(f"rasmc: run failed: example {name!r}: {_one_line(exc)}")
+            return EXIT_FAILED
+        except RasmcError as exc:
+            _error(f"rasmc: error: example {name!r}: {_one_line(exc)}")
+            return EXIT_USAGE
+        finally:
+            progress.close()
+        _say(args, result.summary())
+        _say(args, f"Wrote {out}\n")
     return EXIT_OK
 
 
@@ -555,6 +650,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="a TOML file or a preset name")
     p.add_argument("-o", "--out", metavar="DIR", help="output folder (default: out/<name>)")
+    _add_overwrite(p)
     p.add_argument(
         "--duration", type=_positive_float, metavar="S", help="override simulation.duration [s]"
     )
@@ -577,6 +673,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--example", type=int, choices=(1, 2), required=True, help="1 or 2")
     p.add_argument("-o", "--out", metavar="DIR", help="output folder (default: out/paper_exampleN)")
+    _add_overwrite(p)
     p.add_argument(
         "--friction",
         type=_friction,
@@ -629,11 +726,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the worked any-URDF examples (UR5, Panda, Kinova)",
         description="Run the worked examples of rasmc.examples: the paper's controller "
         "against computed torque on the nominal model, with an unknown payload. Each writes "
-        "both result folders, metrics.json and figures under OUT/NAME.",
+        "both result folders, metrics.json and figures under OUT/NAME. The examples: "
+        + ", ".join(EXAMPLE_NAMES)
+        + ".",
     )
-    p.add_argument("names", nargs="*", metavar="NAME", help="examples to run (default: all)")
+    p.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help=f"examples to run, from {', '.join(EXAMPLE_NAMES)} (default: all)",
+    )
     p.add_argument("-o", "--out", default="out/examples", help="output folder (out/examples)")
-    p.add_argument("--duration", type=_positive_float, default=6.0, metavar="S", help="seconds (6)")
+    p.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=6.0,
+        metavar="S",
+        help="seconds (6); the UR5 and Kinova references scale with it (too short a run leaves "
+        "their velocity limits: the error says the shortest)",
+    )
+    _add_progress(p)
     p.set_defaults(func=_cmd_examples)
 
     p = sub.add_parser(
@@ -690,6 +802,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    global _command
+    _command = args.command
     try:
         return int(args.func(args))
     except SimulationInterrupted as exc:
