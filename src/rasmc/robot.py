@@ -70,6 +70,7 @@ class _Source:
     package_dirs: tuple[str, ...]
     locked_joints: tuple[str, ...] = ()
     fix_base: bool = False
+    allow_paths: tuple[str, ...] = ()  # further mesh folders (rasmc.viz reads only these)
 
 
 class Robot:
@@ -212,6 +213,7 @@ class Robot:
             package_dirs,
             tuple(locked_joints),
             fix_base,
+            allow_paths=tuple(str(Path(p).resolve()) for p in allow_paths),
         )
         return cls._finish(
             model,

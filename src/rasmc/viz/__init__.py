@@ -24,12 +24,14 @@ The package's modules, one concept each: :mod:`~rasmc.viz.server` (the loopback 
 server), :mod:`~rasmc.viz.scene` (meshcat objects, placements, camera),
 :mod:`~rasmc.viz.motion` (trajectory checks and resampling), :mod:`~rasmc.viz.viewer`
 (:class:`Viewer`), :mod:`~rasmc.viz.export` (:func:`export_html`),
-:mod:`~rasmc.viz.notebook` (:func:`inline_html`) and :mod:`~rasmc.viz.playback`
-(:func:`replay`).
+:mod:`~rasmc.viz.notebook` (:func:`inline_html`), :mod:`~rasmc.viz.playback`
+(:func:`replay`) and :mod:`~rasmc.viz.assets` (which files a view may read, and what it
+embedded: :class:`EmbedSummary`).
 """
 
 # The errors the module rasmc.viz named before it became a package (viz.VisualizationError).
 from rasmc.exceptions import ConfigurationError, ShapeError, VisualizationError  # noqa: F401
+from rasmc.viz.assets import AssetPathWarning, EmbeddedFile, EmbedSummary
 from rasmc.viz.export import export_html
 from rasmc.viz.motion import DEFAULT_FPS
 from rasmc.viz.notebook import inline_html
@@ -40,8 +42,11 @@ from rasmc.viz.viewer import Viewer
 
 __all__ = [
     "ACTUAL_PATH_COLOR",
+    "AssetPathWarning",
     "DEFAULT_FPS",
     "DESIRED_PATH_COLOR",
+    "EmbedSummary",
+    "EmbeddedFile",
     "GHOST_COLOR",
     "HOST",
     "Viewer",

@@ -11,9 +11,11 @@ import html as _html
 import os
 import re
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from rasmc.viz.assets import ExportedHTML
 from rasmc.viz.motion import DEFAULT_FPS, _check_trajectory, _positive
 from rasmc.viz.viewer import Viewer
 
@@ -105,7 +107,8 @@ def export_html(
     *,
     compact_meshes: bool = False,
     repetitions: int = 1,
-) -> Path:
+    allow_paths: Sequence[str | os.PathLike] = (),
+) -> ExportedHTML:
     """Write a self-contained HTML file that replays the motion offline.
 
     The file holds meshcat's viewer, the robot's meshes, the end-effector paths and a
@@ -117,6 +120,15 @@ def export_html(
 
     The size grows with ``duration × fps × moving parts`` (about 100 bytes per part and
     keyframe) on top of the meshes and meshcat's script (~0.9 MB).
+
+    Only what the scene draws is embedded: the mesh files of the robot's visual model (the
+    actual robot; the ghost reuses the loaded triangles), and the images their Collada
+    files name. Files are read only inside the URDF's folder, the package roots of its
+    ``package://`` URIs and the ``allow_paths`` of the robot and of this call; a mesh or
+    image elsewhere (an absolute path, a ``..`` or a symbolic link leading out) is left out
+    with an :class:`~rasmc.viz.AssetPathWarning` naming it (:mod:`rasmc.viz.assets`). The
+    returned path's ``summary`` (:class:`~rasmc.viz.EmbedSummary`) lists what was embedded
+    and left out; ``str(summary)`` is one line.
 
     Args:
         robot: The robot.
@@ -130,9 +142,11 @@ def export_html(
         compact_meshes: Embed meshes as binary triangle arrays with one colour per part
             instead of the mesh files with their own materials (smaller file).
         repetitions: How many times the replay plays after loading.
+        allow_paths: Further folders from which meshes and images may be read.
 
     Returns:
-        The path of the written file.
+        The path of the written file (a :class:`pathlib.Path`), whose ``summary`` says
+        which files it embeds (each once, with its size), and which it left out.
 
     Raises:
         ShapeError: an array has the wrong shape.
@@ -143,10 +157,17 @@ def export_html(
     t, q, qd = _check_trajectory(robot, t, q, q_desired)
     fps = _positive(fps, "fps")
     out = Path(path)
-    with Viewer(robot, frame=frame, compact_meshes=compact_meshes) as viewer:
+    with Viewer(
+        robot, frame=frame, compact_meshes=compact_meshes, allow_paths=allow_paths
+    ) as viewer:
         viewer.animate(t, q, qd, fps=fps, play=True, repetitions=repetitions)
         page = viewer.static_html()
+        summary = viewer.embedded
     page = _add_replay_hook(page, f"{robot.name} (rasmc)")
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page, encoding="utf-8")
-    return out
+    data = page.encode("utf-8")
+    out.write_bytes(data)
+    summary.html_bytes = len(data)
+    written = ExportedHTML(out)
+    written.summary = summary
+    return written

@@ -65,7 +65,7 @@ def replay(
     speed = _positive(speed, "speed")
     if html is not None:
         out = export_html(robot, t, q, html, q_desired=qd, fps=fps, frame=frame)
-        print(f"Wrote {out} ({out.stat().st_size / 1e6:.1f} MB).")
+        print(f"Wrote {out} ({out.stat().st_size / 1e6:.1f} MB); {out.summary}.")
         if open_browser:
             import webbrowser
 

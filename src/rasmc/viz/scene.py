@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import base64
+import os
 import re
 import warnings
-import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from rasmc.viz._meshcat import import_meshcat
+from rasmc.viz.assets import AssetGuard, _is_file_mesh, allowed_roots
 from rasmc.viz.motion import MAX_PATH_POINTS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -119,27 +120,6 @@ def _scene_element_types():
 _Y_TO_Z = np.array(  # three.js cylinders and cones run along y; coal's along z
     [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
 )
-_IMAGE_MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
-
-
-def _collada_resources(path: Path) -> dict[str, str]:
-    """Textures a Collada file names, as data URIs keyed by the name used in the file."""
-    out: dict[str, str] = {}
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError):
-        return out
-    for element in root.iter():
-        if element.tag.endswith("library_images"):
-            for init in element.iter():
-                if init.tag.endswith("init_from") and init.text:
-                    name = init.text.strip()
-                    image = Path(name) if Path(name).is_absolute() else path.parent / name
-                    mime = _IMAGE_MIME.get(image.suffix.lower())
-                    if mime and image.is_file():
-                        data = base64.b64encode(image.read_bytes()).decode("ascii")
-                        out[name] = f"data:{mime};base64,{data}"
-    return out
 
 
 def _triangles(geometry) -> tuple[np.ndarray, np.ndarray] | None:
@@ -163,10 +143,16 @@ def _triangles(geometry) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 class _SceneBuilder:
-    """Turns a robot's visual GeometryObjects into meshcat objects (cached per part)."""
+    """Turns a robot's visual GeometryObjects into meshcat objects (cached per part).
 
-    def __init__(self, robot: Robot) -> None:
+    Files (meshes, Collada images) are read only inside the allowed folders
+    (:func:`rasmc.viz.assets.allowed_roots`); :attr:`guard` ``.summary`` records what the
+    objects built so far embed.
+    """
+
+    def __init__(self, robot: Robot, allow_paths: Sequence[str | os.PathLike] = ()) -> None:
         self.robot = robot
+        self.guard = AssetGuard(allowed_roots(robot, allow_paths), robot.name)
         self.mg, self.Shape, self.MeshFileGeometry, self.ColladaObject = _scene_element_types()
         self._triangle_cache: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
         self.parts: list[_Part] = []
@@ -234,8 +220,13 @@ class _SceneBuilder:
             return self.Shape(mg.Sphere(1.0), material, np.diag([*map(float, geom.radii), 1.0]))
         return None
 
-    def mesh_file(self, obj, material, keep_file_materials: bool):
-        path = Path(obj.meshPath)
+    def mesh_file(self, obj, material, keep_file_materials: bool, path: Path):
+        """The mesh file ``path`` (already checked by the guard) as a meshcat object.
+
+        A Collada file keeps its own materials unless the URDF gives one, and only the
+        images inside the allowed folders (:meth:`AssetGuard.collada`). An OBJ file is drawn
+        in the URDF's colour: its ``mtllib`` and the textures that names are never read.
+        """
         suffix = path.suffix.lower()
         scale = np.diag([*np.asarray(obj.meshScale, float).ravel()[:3], 1.0])
         if not path.is_file() or suffix not in (".dae", ".stl", ".obj"):
@@ -243,14 +234,18 @@ class _SceneBuilder:
         if suffix == ".dae":
             text = path.read_text(errors="replace")
             if keep_file_materials and not obj.overrideMaterial:
-                return self.ColladaObject(text, _collada_resources(path), scale)
-            return self.Shape(self.MeshFileGeometry(text, "dae"), material, scale)
-        if suffix == ".obj":
-            return self.Shape(
-                self.MeshFileGeometry(path.read_text(errors="replace"), "obj"), material, scale
-            )
-        stl = self.mg.StlMeshGeometry.from_file(str(path))
-        return self.Shape(self.MeshFileGeometry(stl.contents, "stl"), material, scale)
+                text, resources = self.guard.collada(path, text)
+                shape = self.ColladaObject(text, resources, scale)
+            else:
+                shape = self.Shape(self.MeshFileGeometry(text, "dae"), material, scale)
+        elif suffix == ".obj":
+            contents = path.read_text(errors="replace")
+            shape = self.Shape(self.MeshFileGeometry(contents, "obj"), material, scale)
+        else:
+            stl = self.mg.StlMeshGeometry.from_file(str(path))
+            shape = self.Shape(self.MeshFileGeometry(stl.contents, "stl"), material, scale)
+        self.guard.record(self.guard.summary.meshes, path)
+        return shape
 
     def scene_object(self, part: _Part, rgba: Any | None, compact: bool):
         """The meshcat object of ``part``: own colours if ``rgba`` is None, else ``rgba``."""
@@ -259,21 +254,32 @@ class _SceneBuilder:
         obj = self.robot.visual_model.geometryObjects[part.index]
         material = self.material(obj.meshColor if rgba is None else rgba)
         geom = obj.geometry
+        summary = self.guard.summary
         try:
             if isinstance(geom, coal.ShapeBase) and not isinstance(geom, coal.ConvexBase):
                 shape = self.primitive(geom, material)
                 if shape is not None:
+                    summary.primitives += 1
                     return shape
+            path = None
+            if _is_file_mesh(obj.meshPath):
+                # A mesh from outside the allowed folders is not drawn at all (not even
+                # from its loaded triangles).
+                path = self.guard.mesh(obj.meshPath, obj.name)
+                if path is None:
+                    return None
             if compact:
                 shape = self.compact_mesh(part, material)
                 if shape is not None:
+                    summary.triangles += 1
                     return shape
-            if obj.meshPath:
-                shape = self.mesh_file(obj, material, keep_file_materials=rgba is None)
+            if path is not None:
+                shape = self.mesh_file(obj, material, rgba is None, path)
                 if shape is not None:
                     return shape
             shape = self.compact_mesh(part, material)
             if shape is not None:
+                summary.triangles += 1
                 return shape
         except (OSError, ValueError, RuntimeError) as exc:
             warnings.warn(

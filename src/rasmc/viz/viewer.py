@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import subprocess
 import threading
 import time
 import weakref
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from rasmc.exceptions import ConfigurationError, ShapeError, VisualizationError
 from rasmc.viz import server
 from rasmc.viz._meshcat import import_meshcat
+from rasmc.viz.assets import EmbedSummary
 from rasmc.viz.motion import (
     DEFAULT_FPS,
     _as_configuration,
@@ -72,6 +74,10 @@ class Viewer:
             than the mesh files with their own materials. Smaller, plainer.
         ghost_color: RGBA colour of the desired-motion ghost, components in [0, 1].
         startup_timeout: Seconds to wait for the server to start.
+        allow_paths: Folders, besides the URDF's folder, its package roots and the robot's
+            own ``allow_paths``, from which mesh files and their images may be read
+            (:mod:`rasmc.viz.assets`); files elsewhere are left out with an
+            :class:`~rasmc.viz.AssetPathWarning`.
 
     Raises:
         VisualizationError: the server could not be started or reached.
@@ -87,11 +93,12 @@ class Viewer:
         compact_meshes: bool = False,
         ghost_color: tuple[float, float, float, float] = GHOST_COLOR,
         startup_timeout: float = 20.0,
+        allow_paths: Sequence[str | os.PathLike] = (),
     ) -> None:
         self.robot = robot
         self.frame = frame if frame is not None else robot.end_effector_frame()
         self._kin = _Kinematics(robot, self.frame)  # validates the frame name
-        self._builder = _SceneBuilder(robot)
+        self._builder = _SceneBuilder(robot, allow_paths)
         self.compact_meshes = bool(compact_meshes)
         self.ghost_color = tuple(float(c) for c in ghost_color)
         self._proc: subprocess.Popen | None = None
@@ -178,6 +185,11 @@ class Viewer:
         """The underlying ``meshcat.Visualizer`` (scene root ``/meshcat``)."""
         self._check_open()
         return self._vis
+
+    @property
+    def embedded(self) -> EmbedSummary:
+        """What the scene sent so far holds: mesh files, textures, shapes, files left out."""
+        return self._builder.guard.summary
 
     @property
     def closed(self) -> bool:

@@ -1,0 +1,363 @@
+"""What a scene may read from disk, and what it put into the page.
+
+A 3D view embeds file contents: mesh files, and the images (textures) a Collada file
+names. Both are read only inside the *allowed folders*, the same ones
+:meth:`rasmc.Robot.from_urdf` confines mesh paths to:
+
+* the folder of the robot's URDF file,
+* the package root ``D/P`` of every ``package://P/...`` URI of the URDF (``D`` one of the
+  robot's ``package_dirs``),
+* the folders passed as ``allow_paths`` when the robot was loaded, and those passed to
+  :class:`~rasmc.viz.Viewer` / :func:`~rasmc.viz.export_html`.
+
+A robot built directly from Pinocchio objects (no URDF source) allows the folders of its
+own mesh files. Paths are compared after symbolic links are followed, so neither ``..``
+nor a link leads out. A mesh or an image outside the allowed folders is not read: it is
+left out with an :class:`AssetPathWarning` that names the file (an image reference is
+replaced by a neutral one-pixel image, so the page never asks the browser for it either).
+
+:class:`EmbedSummary` records what was embedded (each file once, with its size and how
+many scene objects use it) and what was left out; :func:`~rasmc.viz.export_html` returns
+it as ``path.summary``.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import re
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+from urllib.parse import unquote
+from xml.sax.saxutils import unescape
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rasmc.robot import Robot
+
+__all__ = ["AssetPathWarning", "EmbedSummary", "EmbeddedFile", "ExportedHTML", "allowed_roots"]
+
+#: Image types a browser decodes, by suffix (Collada textures of other types are left out).
+IMAGE_MIME = {
+    ".png": "image/png",
+    ".jpg": "image/jpeg",
+    ".jpeg": "image/jpeg",
+    ".gif": "image/gif",
+    ".bmp": "image/bmp",
+    ".webp": "image/webp",
+}
+#: A 1x1 grey PNG: stands in for an image that is left out, so nothing is fetched.
+PLACEHOLDER_IMAGE = (
+    "data:image/png;base64,"
+    "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAAAAAA6fptVAAAACklEQVR4nGNoAAAAggCBd81ytgAAAABJRU5ErkJggg=="
+)
+_PRIMITIVE_MESH_PATHS = {"BOX", "SPHERE", "CYLINDER", "CONE", "CAPSULE", "ELLIPSOID", ""}
+
+
+class AssetPathWarning(UserWarning):
+    """A mesh or image was left out of a 3D view: outside the allowed folders, or unreadable."""
+
+
+@dataclass(frozen=True)
+class EmbeddedFile:
+    """One file whose contents a scene holds."""
+
+    path: Path  #: resolved path of the file
+    bytes: int  #: its size [bytes]
+    uses: int  #: how many scene objects carry its contents
+
+
+@dataclass
+class EmbedSummary:
+    """What a scene embedded: mesh files, textures, shapes; and what it left out.
+
+    Attributes:
+        meshes: Mesh files read into the page (their text/binary contents), each once.
+        textures: Images embedded as data URIs for Collada files, each once.
+        triangles: Scene objects sent as triangle arrays of already loaded meshes (the
+            ghost, ``compact_meshes``); no file is read for them.
+        primitives: Boxes, cylinders, spheres, ... (no file).
+        left_out: ``(reference, reason)`` of every mesh or image not embedded.
+        html_bytes: Size of the written page [bytes] (0 before it is written).
+    """
+
+    meshes: list[EmbeddedFile] = field(default_factory=list)
+    textures: list[EmbeddedFile] = field(default_factory=list)
+    triangles: int = 0
+    primitives: int = 0
+    left_out: list[tuple[str, str]] = field(default_factory=list)
+    html_bytes: int = 0
+
+    @property
+    def files(self) -> list[Path]:
+        """Every file whose contents are embedded (meshes, then textures)."""
+        return [f.path for f in self.meshes] + [f.path for f in self.textures]
+
+    @property
+    def file_bytes(self) -> int:
+        """Total size of the embedded files [bytes], each counted once per use."""
+        return sum(f.bytes * f.uses for f in self.meshes + self.textures)
+
+    def __str__(self) -> str:
+        def listing(items: list[EmbeddedFile]) -> str:
+            names = [f.path.name for f in items[:4]] + (["..."] if len(items) > 4 else [])
+            return f": {', '.join(names)}" if names else ""
+
+        size = sum(f.bytes for f in self.meshes)
+        tex = sum(f.bytes for f in self.textures)
+        text = (
+            f"embedded {_count(len(self.meshes), 'mesh file')} "
+            f"({_size(size)}{listing(self.meshes)}), "
+            f"{_count(len(self.textures), 'texture')} ({_size(tex)}{listing(self.textures)}), "
+            f"{_count(self.primitives, 'primitive shape')}, "
+            f"{_count(self.triangles, 'triangle mesh', 'triangle meshes')} of loaded geometry"
+        )
+        if self.left_out:
+            shown = "; ".join(f"{ref!r} ({why})" for ref, why in self.left_out[:3])
+            more = f"; {len(self.left_out) - 3} more" if len(self.left_out) > 3 else ""
+            text += f"; left out {_count(len(self.left_out), 'file')}: {shown}{more}"
+        return text
+
+
+def _count(n: int, one: str, many: str | None = None) -> str:
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
+def _size(n: int) -> str:
+    if n < 1000:
+        return f"{n} B"
+    if n < 1_000_000:
+        return f"{n / 1e3:.1f} kB"
+    return f"{n / 1e6:.1f} MB"
+
+
+class ExportedHTML(type(Path())):  # type: ignore[misc]  # the platform's concrete Path class
+    """The path of a written HTML file, with :attr:`summary` (an :class:`EmbedSummary`).
+
+    It is a :class:`pathlib.Path` in every other respect; paths derived from it (``.parent``,
+    ``/``) carry no summary (``None``).
+    """
+
+    summary: EmbedSummary | None = None
+
+
+# ------------------------------------------------------------------ allowed roots
+def _is_file_mesh(mesh_path: str) -> bool:
+    return mesh_path.upper() not in _PRIMITIVE_MESH_PATHS
+
+
+def _package_roots(xml: str, package_dirs: Iterable[str]) -> list[Path]:
+    """``D/P`` for each ``package://P/...`` mesh URI of the URDF text and each ``D``."""
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return []
+    packages = set()
+    for mesh in root.iter("mesh"):
+        uri = mesh.get("filename", "")
+        if uri.startswith("package://"):
+            package = uri[len("package://") :].partition("/")[0]
+            if package not in ("", ".", "..") and "\\" not in package:
+                packages.add(package)
+    out = []
+    for d in package_dirs:
+        for package in sorted(packages):
+            candidate = Path(d) / package
+            if candidate.is_dir():
+                out.append(candidate.resolve())
+    return out
+
+
+def allowed_roots(robot: Robot, allow_paths: Sequence[str | os.PathLike] = ()) -> list[Path]:
+    """The folders from which a view of ``robot`` may read meshes and images (resolved).
+
+    Args:
+        robot: The robot.
+        allow_paths: Further folders.
+
+    Returns:
+        The URDF's folder, the package roots of its ``package://`` URIs, the robot's
+        load-time ``allow_paths`` and ``allow_paths``; for a robot without a URDF source,
+        the folders of its mesh files instead of the first three.
+    """
+    roots: list[Path] = []
+    src = robot.source
+    if src is not None:
+        if src.urdf_path:
+            roots.append(Path(src.urdf_path).resolve().parent)
+        roots += _package_roots(src.urdf_xml, src.package_dirs)
+        roots += [Path(p).resolve() for p in getattr(src, "allow_paths", ())]
+    elif robot.visual_model is not None:
+        for obj in robot.visual_model.geometryObjects:
+            if _is_file_mesh(obj.meshPath):
+                roots.append(Path(obj.meshPath).resolve().parent)
+    roots += [Path(p).resolve() for p in allow_paths]
+    unique: list[Path] = []
+    for r in roots:
+        if r not in unique:
+            unique.append(r)
+    return unique
+
+
+def _inside(path: Path, roots: Sequence[Path]) -> bool:
+    return any(path == r or r in path.parents for r in roots)
+
+
+# ------------------------------------------------------------------ the guard
+class AssetGuard:
+    """Reads scene files only inside ``roots`` and records what was embedded.
+
+    Args:
+        roots: The allowed folders (resolved), see :func:`allowed_roots`.
+        robot_name: For the warnings.
+    """
+
+    def __init__(self, roots: Sequence[Path], robot_name: str) -> None:
+        self.roots = list(roots)
+        self.robot_name = robot_name
+        self.summary = EmbedSummary()
+        self._warned: set[str] = set()
+
+    def _leave_out(self, reference: str, reason: str, what: str, outside: bool) -> None:
+        self.summary.left_out.append((reference, reason))
+        if reference in self._warned:
+            return
+        self._warned.add(reference)
+        hint = ""
+        if outside:
+            shown = ", ".join(repr(str(r)) for r in self.roots[:4]) or "none"
+            hint = (
+                f" Views read files only inside the URDF's folder and its package roots "
+                f"(here: {shown}); pass allow_paths=[...] to allow another folder."
+            )
+        warnings.warn(
+            f"{self.robot_name!r}: {what} is left out of the 3D view: {reason}.{hint}",
+            AssetPathWarning,
+            stacklevel=5,
+        )
+
+    def mesh(self, mesh_path: str, part: str) -> Path | None:
+        """The resolved mesh file of ``part`` if it may be read, else None (warned)."""
+        real = Path(mesh_path).resolve()
+        if not _inside(real, self.roots):
+            self._leave_out(
+                mesh_path,
+                f"it resolves to {str(real)!r}, outside the allowed folders",
+                f"mesh {mesh_path!r} of the visual {part!r}",
+                outside=True,
+            )
+            return None
+        return real
+
+    def record(self, bucket: list[EmbeddedFile], path: Path) -> None:
+        """Count one more use of ``path`` (added to ``bucket`` on its first use)."""
+        for k, f in enumerate(bucket):
+            if f.path == path:
+                bucket[k] = EmbeddedFile(f.path, f.bytes, f.uses + 1)
+                return
+        bucket.append(EmbeddedFile(path, path.stat().st_size, 1))
+
+    # ------------------------------------------------------------ collada images
+    def collada(self, path: Path, text: str) -> tuple[str, dict[str, str]]:
+        """The Collada ``text`` of ``path`` and its images as data URIs.
+
+        Each ``<library_images>/<image>/<init_from>`` (Collada 1.4: the file; 1.5: its
+        ``<ref>``) is looked up relative to the Collada file (absolute paths and
+        ``file://`` URIs as they are, ``%XX`` decoded) and embedded only if it is an image
+        inside the allowed folders; an inline ``data:`` URI stays as it is. Every other
+        reference is replaced in the text by a neutral name that maps to
+        :data:`PLACEHOLDER_IMAGE`, so neither the path nor a request for it reaches the
+        page.
+
+        Returns:
+            ``(text, resources)``: the (rewritten) text, and data URIs keyed by the names
+            the text uses.
+        """
+        resources: dict[str, str] = {}
+        names = _collada_image_names(text)
+        replaced: dict[str, str] = {}
+        for name in names:
+            if name.startswith("data:"):  # an inline image: nothing to read or fetch
+                continue
+            data = self._image(name, path)
+            if data is None:
+                replaced[name] = f"rasmc-left-out-{len(replaced)}.png"
+                resources[replaced[name]] = PLACEHOLDER_IMAGE
+            else:
+                resources[name] = data
+        if replaced:
+            text = _rewrite_init_from(text, replaced)
+        return text, resources
+
+    def _image(self, name: str, collada: Path) -> str | None:
+        what = f"image {name!r} named by {str(collada)!r}"
+        ref = name[len("file://") :] if name.startswith("file://") else name
+        if "://" in ref:
+            self._leave_out(name, "it is not a local file", what, outside=True)
+            return None
+        ref = unquote(ref)
+        candidate = Path(ref) if Path(ref).is_absolute() else collada.parent / ref
+        real = candidate.resolve()
+        if not _inside(real, self.roots):
+            reason = f"it resolves to {str(real)!r}, outside the allowed folders"
+            self._leave_out(name, reason, what, outside=True)
+            return None
+        mime = IMAGE_MIME.get(real.suffix.lower())
+        if mime is None:
+            kinds = ", ".join(IMAGE_MIME)
+            reason = f"{real.suffix or 'no suffix'!r} is not an image type browsers show ({kinds})"
+            self._leave_out(name, reason, what, outside=False)
+            return None
+        if not real.is_file():  # also refuses a FIFO or a device, which could block a read
+            reason = f"{str(real)!r} does not exist or is not a regular file"
+            self._leave_out(name, reason, what, outside=False)
+            return None
+        try:
+            data = real.read_bytes()
+        except OSError as exc:
+            reason = f"{str(real)!r} cannot be read ({type(exc).__name__}: {exc.strerror or exc})"
+            self._leave_out(name, reason, what, outside=False)
+            return None
+        self.record(self.summary.textures, real)
+        return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
+
+
+_INIT_FROM = re.compile(
+    r"(<init_from\b[^>]*>\s*(?:<ref\b[^>]*>\s*)?)([^<]*?)(\s*(?:</ref>\s*)?</init_from>)", re.S
+)
+
+
+def _collada_image_names(text: str) -> list[str]:
+    """The file names of a Collada document's ``<library_images>`` (as written, stripped)."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return []
+    names: list[str] = []
+    for element in root.iter():
+        if not element.tag.endswith("library_images"):
+            continue
+        for init in element.iter():
+            if not init.tag.endswith("init_from"):
+                continue
+            ref = next((c for c in init if c.tag.endswith("ref")), None)
+            value = (ref.text if ref is not None else init.text) or ""
+            value = value.strip()
+            if value and value not in names:
+                names.append(value)
+    return names
+
+
+def _rewrite_init_from(text: str, replaced: dict[str, str]) -> str:
+    """``text`` with every ``<init_from>`` (or its ``<ref>``) that names a key renamed."""
+
+    def swap(match: re.Match) -> str:
+        value = unescape(match.group(2).strip())
+        if value in replaced:
+            return match.group(1) + replaced[value] + match.group(3)
+        return match.group(0)
+
+    return _INIT_FROM.sub(swap, text)
