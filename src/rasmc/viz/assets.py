@@ -230,8 +230,9 @@ class AssetGuard:
         if outside:
             shown = ", ".join(repr(str(r)) for r in self.roots[:4]) or "none"
             hint = (
-                f" Views read files only inside the URDF's folder and its package roots "
-                f"(here: {shown}); pass allow_paths=[...] to allow another folder."
+                f" Views read files only inside the URDF's folder, its package roots and "
+                f"the allowed paths (here: {shown}); pass allow_paths=[...] to allow "
+                "another folder."
             )
         warnings.warn(
             f"{self.robot_name!r}: {what} is left out of the 3D view: {reason}.{hint}",
