@@ -3,11 +3,12 @@ URDF's folder, its package roots and the folders the user allows (issue 13).
 
 A robot in a temporary folder has a Collada mesh whose ``<library_images>`` name images
 inside the folder, outside it (absolute path, ``../..``, ``file://``, a symbolic link
-leading out), on the web, and of a type browsers do not show; an OBJ mesh whose ``mtllib``
-lies outside; a missing mesh; and a box. The page is decoded (meshcat's msgpack commands)
-and compared with the bytes written to disk. One export (through :func:`viz.replay`, the
-code of ``rasmc viz --html``) serves the module; the other tests build scene objects
-without a server.
+leading out), on the web, and of a type browsers do not show; an OBJ mesh whose two
+``mtllib`` files lie outside and inside, the inner one naming an image inside and one
+outside; a missing mesh; and a box. The page is decoded (meshcat's msgpack commands) and
+compared with the bytes written to disk, and opened in headless Chromium, whose requests
+are logged. One export (through :func:`viz.replay`, the code of ``rasmc viz --html``)
+serves the module; the other tests build scene objects without a server.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import pytest
 import umsgpack
 
 import rasmc
+from _browser import Browser
 from rasmc import viz
 from rasmc.urdf_checks import MissingMeshWarning
 from rasmc.viz.assets import PLACEHOLDER_IMAGE, AssetGuard, allowed_roots
@@ -33,7 +35,17 @@ from rasmc.viz.scene import _SceneBuilder
 SECRET = b"\x89PNG\r\n\x1a\n SECRET-OUTSIDE-THE-ROBOT-FOLDER"
 SECRET_ABS = b"\x89PNG\r\n\x1a\n SECRET-ABSOLUTE-PATH"
 SECRET_URI = b"\x89PNG\r\n\x1a\n SECRET-FILE-URI"
-INSIDE = b"\x89PNG\r\n\x1a\n an image inside the robot folder"
+
+
+def _png(rgb: tuple[int, int, int]) -> bytes:
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    Image.new("RGB", (2, 2), rgb).save(buffer, "PNG")
+    return buffer.getvalue()
+
+
+INSIDE = _png((200, 40, 40))  # a real image: the browser decodes it
 MTL_MARKER = "newmtl SECRET_MATERIAL_OUTSIDE"
 GHOST = (0.1, 0.85, 0.35, 0.35)
 
@@ -125,8 +137,14 @@ class Site:
         names = [self.inside_ref, *sorted(self.outside_refs), *sorted(self.other_refs)]
         (meshes / "part.dae").write_text(collada(*names))
         (meshes / "tri.obj").write_text(
-            "mtllib ../../outside/evil.mtl\nv 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n"
+            "mtllib ../../outside/evil.mtl good.mtl\nusemtl red\n"
+            "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n"
         )
+        (meshes / "good.mtl").write_text(
+            "newmtl red\nKd 1 0 0\nmap_Kd -s 1 1 1 ../textures/in.png\n"
+            "map_Ks ../../outside/secret.png\nbump -bm 0.5 ../../outside/secret.png\n"
+        )
+        self.mtl = (meshes / "good.mtl").resolve()
         self.urdf = self.robot_dir / "arm.urdf"
         self.urdf.write_text(URDF)
         self.dae = (meshes / "part.dae").resolve()
@@ -205,8 +223,8 @@ def test_missing_mesh_keeps_the_rest_of_the_view(site, exported):
         else obj["geometries"][0]["type"]
         for obj in actual.values()
     )
-    # The box, the Collada file with its own materials, the OBJ in the URDF's colour.
-    assert kinds == ["BoxGeometry", "_meshfile_geometry", "_meshfile_object"]
+    # The box; the Collada and the OBJ file, each with its own materials.
+    assert kinds == ["BoxGeometry", "_meshfile_object", "_meshfile_object"]
     ghost = [p for p in exported["objects"] if "/desired/" in p]
     assert len(ghost) == 3
 
@@ -216,11 +234,16 @@ def test_summary_lists_exactly_the_files_used(site, exported):
     assert {f.path for f in summary.meshes} == {site.dae, site.obj}
     for f in summary.meshes:
         assert f.bytes == f.path.stat().st_size and f.uses == 1  # the ghost reuses triangles
-    assert [f.path for f in summary.textures] == [(site.robot_dir / "textures/in.png").resolve()]
-    assert summary.textures[0].bytes == len(INSIDE)
+    (texture,) = summary.textures
+    assert texture.path == (site.robot_dir / "textures/in.png").resolve()
+    assert texture.bytes == len(INSIDE) and texture.uses == 2  # by the Collada and the MTL
+    assert [(f.path, f.bytes) for f in summary.materials] == [(site.mtl, site.mtl.stat().st_size)]
+    assert set(summary.files) == {site.dae, site.obj, site.mtl, texture.path}
     assert summary.primitives == 2  # the box, in the robot and in the ghost
     assert summary.triangles == 2  # the ghost's two meshes, from the loaded triangles
-    assert {ref for ref, _ in summary.left_out} == site.outside_refs | site.other_refs
+    mtl_refs = {"../../outside/evil.mtl", "../../outside/secret.png"}
+    assert {ref for ref, _ in summary.left_out} == site.outside_refs | site.other_refs | mtl_refs
+    assert len(summary.left_out) == 8  # secret.png is named by the Collada and by the MTL
     assert summary.html_bytes == exported["out"].stat().st_size
     assert isinstance(exported["out"], Path)
 
@@ -230,16 +253,25 @@ def test_replay_prints_the_summary_in_one_line(exported):
     assert len(lines) == 1
     line = lines[0]
     assert line.startswith("Wrote ") and "arm.html" in line
-    for part in ("2 mesh files", "part.dae", "tri.obj", "1 texture", "in.png", "left out 6 files"):
+    for part in (
+        "2 mesh files",
+        "part.dae",
+        "tri.obj",
+        "1 material file",
+        "1 texture",
+        "in.png",
+        "left out 8 references",
+    ):
         assert part in line, (part, line)
 
 
 def test_images_inside_are_embedded_and_outside_ones_are_not_read(site, exported):
-    (dae,) = [
-        o["object"]
-        for o in exported["objects"].values()
+    files = {
+        o["object"]["format"]: o["object"]
+        for p, o in exported["objects"].items()
         if o["object"]["type"] == "_meshfile_object"
-    ]
+    }
+    dae = files["dae"]
     resources = dae["resources"]
     assert data_uri_bytes(resources[site.inside_ref]) == INSIDE
     # Every other reference is renamed in the Collada text and maps to a neutral pixel.
@@ -251,6 +283,16 @@ def test_images_inside_are_embedded_and_outside_ones_are_not_read(site, exported
     for ref in site.outside_refs | site.other_refs:
         assert f">{ref}<" not in text, ref
     assert str(site.outside) not in text and "example.com" not in text
+    # The OBJ keeps its inner material library; its outer one and outer image are gone.
+    obj = files["obj"]
+    assert "mtllib good.mtl" in obj["data"] and "evil" not in obj["data"]
+    assert "newmtl red" in obj["mtl_library"] and "Kd 1 0 0" in obj["mtl_library"]
+    assert "outside" not in obj["mtl_library"]
+    assert data_uri_bytes(obj["resources"]["../textures/in.png"]) == INSIDE
+    stand_ins = [k for k in obj["resources"] if k != "../textures/in.png"]
+    assert len(stand_ins) == 1 and obj["resources"][stand_ins[0]] == PLACEHOLDER_IMAGE
+    assert obj["mtl_library"].count(stand_ins[0]) == 2  # map_Ks and bump
+    resources = {**resources, **obj["resources"]}
     # No outside file reached the page: not in any string of any command, nor in any data
     # URI (decoded), nor in the page's own text.
     secrets = (SECRET, SECRET_ABS, SECRET_URI, MTL_MARKER.encode())
@@ -268,8 +310,10 @@ def test_images_inside_are_embedded_and_outside_ones_are_not_read(site, exported
 def test_each_left_out_image_is_named_in_a_warning(site, exported):
     messages = exported["warnings"]
     for ref in site.outside_refs:
-        (msg,) = [m for m in messages if repr(ref) in m]
-        assert "allow_paths" in msg and "part.dae" in msg
+        (msg,) = [m for m in messages if repr(ref) in m and "part.dae" in m]
+        assert "allow_paths" in msg
+    (mtl,) = [m for m in messages if "'../../outside/evil.mtl'" in m]
+    assert "material file" in mtl and "tri.obj" in mtl
     (tga,) = [m for m in messages if "t.tga" in m]
     assert "not an image type" in tga
     assert not [m for m in messages if site.inside_ref in m]
@@ -279,7 +323,7 @@ def builder_resources(robot, allow_paths=()) -> tuple[dict[str, str], _SceneBuil
     builder = _SceneBuilder(robot, allow_paths)
     (part,) = [p for p in builder.parts if "l1_0" == p.name]
     obj = builder.scene_object(part, None, compact=False)
-    assert isinstance(obj, builder.ColladaObject)
+    assert isinstance(obj, builder.FileObject)
     return obj.resources, builder
 
 
@@ -369,3 +413,34 @@ def test_example_robot_data_meshes_are_inside_their_package_root(ur5):
         for obj in ur5.visual_model.geometryObjects:
             assert guard.mesh(obj.meshPath, obj.name) == Path(obj.meshPath).resolve()
     assert np.all([Path(obj.meshPath).is_file() for obj in ur5.visual_model.geometryObjects])
+
+
+@pytest.mark.viewer
+def test_the_page_loads_offline_and_asks_for_nothing_outside(site, exported):
+    """Chromium opens the file: no request leaves it (no left-out file, nothing remote),
+    no script error, and the OBJ is drawn with its MTL colour and embedded texture."""
+    node = "['meshcat', 'arm', 'actual', 'l1_1']"
+    material = (
+        f"[].concat((() => {{ let m = null; window.viewer.scene_tree.find({node}).object"
+        ".traverse(o => { if (o.isMesh) m = o.material; }); return m; })())[0]"
+    )
+    with Browser(width=400, height=300) as browser:
+        browser.events()
+        browser.navigate(exported["out"].resolve().as_uri())
+        browser.wait_for(
+            "document.documentElement.getAttribute('data-rasmc-ready') === '1'",
+            timeout=60,
+            what="the page's scene",
+        )
+        browser.wait_for(f"!!({material}.map && {material}.map.image)", what="the MTL texture")
+        browser.next_frames()
+        color = browser.evaluate(f"{material}.color.getHexString()")
+        width = browser.evaluate(f"{material}.map.image.width")
+        events = browser.events()
+    requests = [
+        e["params"]["request"]["url"] for e in events if e["method"] == "Network.requestWillBeSent"
+    ]
+    assert [u for u in requests if not u.startswith("data:")] == [exported["out"].as_uri()]
+    errors = [e for e in events if e["method"] == "Runtime.exceptionThrown"]
+    assert errors == []
+    assert color == "ff0000" and width == 2  # Kd 1 0 0, the 2 x 2 image

@@ -76,7 +76,8 @@ class EmbedSummary:
 
     Attributes:
         meshes: Mesh files read into the page (their text/binary contents), each once.
-        textures: Images embedded as data URIs for Collada files, each once.
+        textures: Images embedded as data URIs for Collada and MTL files, each once.
+        materials: MTL files of OBJ meshes embedded (their text), each once.
         triangles: Scene objects sent as triangle arrays of already loaded meshes (the
             ghost, ``compact_meshes``); no file is read for them.
         primitives: Boxes, cylinders, spheres, ... (no file).
@@ -86,6 +87,7 @@ class EmbedSummary:
 
     meshes: list[EmbeddedFile] = field(default_factory=list)
     textures: list[EmbeddedFile] = field(default_factory=list)
+    materials: list[EmbeddedFile] = field(default_factory=list)
     triangles: int = 0
     primitives: int = 0
     left_out: list[tuple[str, str]] = field(default_factory=list)
@@ -93,13 +95,13 @@ class EmbedSummary:
 
     @property
     def files(self) -> list[Path]:
-        """Every file whose contents are embedded (meshes, then textures)."""
-        return [f.path for f in self.meshes] + [f.path for f in self.textures]
+        """Every file whose contents are embedded (meshes, material files, textures)."""
+        return [f.path for f in self.meshes + self.materials + self.textures]
 
     @property
     def file_bytes(self) -> int:
         """Total size of the embedded files [bytes], each counted once per use."""
-        return sum(f.bytes * f.uses for f in self.meshes + self.textures)
+        return sum(f.bytes * f.uses for f in self.meshes + self.materials + self.textures)
 
     def __str__(self) -> str:
         def listing(items: list[EmbeddedFile]) -> str:
@@ -111,14 +113,20 @@ class EmbedSummary:
         text = (
             f"embedded {_count(len(self.meshes), 'mesh file')} "
             f"({_size(size)}{listing(self.meshes)}), "
-            f"{_count(len(self.textures), 'texture')} ({_size(tex)}{listing(self.textures)}), "
+            + (
+                f"{_count(len(self.materials), 'material file')} "
+                f"({_size(sum(f.bytes for f in self.materials))}), "
+                if self.materials
+                else ""
+            )
+            + f"{_count(len(self.textures), 'texture')} ({_size(tex)}{listing(self.textures)}), "
             f"{_count(self.primitives, 'primitive shape')}, "
             f"{_count(self.triangles, 'triangle mesh', 'triangle meshes')} of loaded geometry"
         )
         if self.left_out:
             shown = "; ".join(f"{ref!r} ({why})" for ref, why in self.left_out[:3])
             more = f"; {len(self.left_out) - 3} more" if len(self.left_out) > 3 else ""
-            text += f"; left out {_count(len(self.left_out), 'file')}: {shown}{more}"
+            text += f"; left out {_count(len(self.left_out), 'reference')}: {shown}{more}"
         return text
 
 
@@ -219,13 +227,13 @@ class AssetGuard:
         self.roots = list(roots)
         self.robot_name = robot_name
         self.summary = EmbedSummary()
-        self._warned: set[str] = set()
+        self._warned: set[tuple[str, str]] = set()
 
     def _leave_out(self, reference: str, reason: str, what: str, outside: bool) -> None:
         self.summary.left_out.append((reference, reason))
-        if reference in self._warned:
+        if (reference, what) in self._warned:
             return
-        self._warned.add(reference)
+        self._warned.add((reference, what))
         hint = ""
         if outside:
             shown = ", ".join(repr(str(r)) for r in self.roots[:4]) or "none"
@@ -293,14 +301,88 @@ class AssetGuard:
             text = _rewrite_init_from(text, replaced)
         return text, resources
 
-    def _image(self, name: str, collada: Path) -> str | None:
-        what = f"image {name!r} named by {str(collada)!r}"
+    # --------------------------------------------------------- OBJ materials
+    def obj(self, path: Path, text: str) -> tuple[str, str | None, dict[str, str]]:
+        """The OBJ ``text`` of ``path``, its material library and the images that names.
+
+        Each ``mtllib`` file is looked up relative to the OBJ file and read only if it is a
+        ``.mtl`` file inside the allowed folders; the texture maps the browser's MTL loader
+        uses (``map_Kd``, ``map_Ks``, ``map_Ke``, ``map_d``, ``map_bump``, ``bump``,
+        ``norm``) are looked up relative to the MTL file and embedded like Collada images
+        (:meth:`collada`). References left out are removed from the texts.
+
+        Returns:
+            ``(text, mtl_library, resources)``: the OBJ text (``mtllib`` lines of left-out
+            files removed), the MTL texts joined (None if there is none), and the data
+            URIs keyed by the names the MTL text uses.
+        """
+        libraries: list[str] = []
+        resources: dict[str, str] = {}
+        lines = text.split("\n")
+        for k, line in enumerate(lines):
+            words = line.split()
+            if not words or words[0] != "mtllib":
+                continue
+            kept = []
+            for name in words[1:]:
+                mtl = self._material_file(name, path)
+                if mtl is not None:
+                    mtl_text, found = self._mtl_textures(mtl, resources)
+                    libraries.append(mtl_text)
+                    resources.update(found)
+                    kept.append(name)
+            lines[k] = "mtllib " + " ".join(kept) if kept else "# mtllib left out by rasmc"
+        library = "\n".join(libraries) if libraries else None
+        return "\n".join(lines), library, resources
+
+    def _material_file(self, name: str, obj: Path) -> Path | None:
+        what = f"material file {name!r} named by {str(obj)!r}"
+        real = (obj.parent / unquote(name)).resolve()
+        if not _inside(real, self.roots):
+            reason = f"it resolves to {str(real)!r}, outside the allowed folders"
+            self._leave_out(name, reason, what, outside=True)
+            return None
+        if real.suffix.lower() != ".mtl" or not real.is_file():
+            reason = f"{str(real)!r} is not an existing .mtl file"
+            self._leave_out(name, reason, what, outside=False)
+            return None
+        self.record(self.summary.materials, real)
+        return real
+
+    def _mtl_textures(self, mtl: Path, resources: dict[str, str]) -> tuple[str, dict[str, str]]:
+        """The MTL text with left-out maps renamed, and the embedded maps."""
+        try:
+            lines = mtl.read_text(errors="replace").split("\n")
+        except OSError:
+            return "", {}
+        found: dict[str, str] = {}
+        stand_ins: dict[str, str] = {}  # left-out file -> the neutral name replacing it
+        for k, line in enumerate(lines):
+            key, _, value = line.strip().partition(" ")
+            if key.lower() not in _MTL_MAPS:
+                continue
+            url = _mtl_texture_url(value.strip())
+            if not url or url.lower().startswith("data:"):
+                continue
+            if url not in resources and url not in found and url not in stand_ins:
+                data = self._image(url, mtl)
+                if data is None:
+                    stand_ins[url] = f"rasmc-left-out-{len(self.summary.left_out)}.png"
+                    found[stand_ins[url]] = PLACEHOLDER_IMAGE
+                else:
+                    found[url] = data
+            if url in stand_ins:
+                lines[k] = f"{key} {stand_ins[url]}"
+        return "\n".join(lines), found
+
+    def _image(self, name: str, referrer: Path) -> str | None:
+        what = f"image {name!r} named by {str(referrer)!r}"
         ref = name[len("file://") :] if name.startswith("file://") else name
         if "://" in ref:
             self._leave_out(name, "it is not a local file", what, outside=True)
             return None
         ref = unquote(ref)
-        candidate = Path(ref) if Path(ref).is_absolute() else collada.parent / ref
+        candidate = Path(ref) if Path(ref).is_absolute() else referrer.parent / ref
         real = candidate.resolve()
         if not _inside(real, self.roots):
             reason = f"it resolves to {str(real)!r}, outside the allowed folders"
@@ -324,6 +406,20 @@ class AssetGuard:
             return None
         self.record(self.summary.textures, real)
         return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
+
+
+#: MTL statements whose file the browser's MTL loader (three.js) reads.
+_MTL_MAPS = {"map_kd", "map_ks", "map_ke", "map_d", "map_bump", "bump", "norm"}
+
+
+def _mtl_texture_url(value: str) -> str:
+    """The file of an MTL map statement as three.js reads it (options -bm, -s, -o removed)."""
+    items = value.split()
+    for option, count in (("-bm", 2), ("-s", 4), ("-o", 4)):
+        if option in items:
+            pos = items.index(option)
+            del items[pos : pos + count]
+    return " ".join(items).strip()
 
 
 _INIT_FROM = re.compile(

@@ -90,31 +90,43 @@ def _scene_element_types():
                 "data": self.contents,
             }
 
-    class ColladaObject(mg.Mesh):
-        """A Collada file shown with its own materials (and embedded textures)."""
+    class FileObject(mg.Mesh):
+        """A Collada or OBJ file shown with its own materials (and embedded textures)."""
 
-        def __init__(self, text: str, resources: dict[str, str], matrix: np.ndarray) -> None:
+        def __init__(
+            self,
+            text: str,
+            resources: dict[str, str],
+            matrix: np.ndarray,
+            mesh_format: str = "dae",
+            mtl_library: str | None = None,
+        ) -> None:
             mg.SceneElement.__init__(self)
             self.text = text
             self.resources = resources
             self.intrinsic = np.asarray(matrix, float)
+            self.mesh_format = mesh_format
+            self.mtl_library = mtl_library
 
         def lower(self) -> dict:
+            obj = {
+                "uuid": self.uuid,
+                "type": "_meshfile_object",
+                "format": self.mesh_format,
+                "data": self.text,
+                "resources": self.resources,
+                "matrix": _column_major(self.intrinsic),
+            }
+            if self.mtl_library is not None:
+                obj["mtl_library"] = self.mtl_library
             return {
                 "metadata": {"version": 4.5, "type": "Object"},
                 "geometries": [],
                 "materials": [],
-                "object": {
-                    "uuid": self.uuid,
-                    "type": "_meshfile_object",
-                    "format": "dae",
-                    "data": self.text,
-                    "resources": self.resources,
-                    "matrix": _column_major(self.intrinsic),
-                },
+                "object": obj,
             }
 
-    return mg, Shape, MeshFileGeometry, ColladaObject
+    return mg, Shape, MeshFileGeometry, FileObject
 
 
 _Y_TO_Z = np.array(  # three.js cylinders and cones run along y; coal's along z
@@ -153,7 +165,7 @@ class _SceneBuilder:
     def __init__(self, robot: Robot, allow_paths: Sequence[str | os.PathLike] = ()) -> None:
         self.robot = robot
         self.guard = AssetGuard(allowed_roots(robot, allow_paths), robot.name)
-        self.mg, self.Shape, self.MeshFileGeometry, self.ColladaObject = _scene_element_types()
+        self.mg, self.Shape, self.MeshFileGeometry, self.FileObject = _scene_element_types()
         self._triangle_cache: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
         self.parts: list[_Part] = []
         model = robot.visual_model
@@ -223,24 +235,32 @@ class _SceneBuilder:
     def mesh_file(self, obj, material, keep_file_materials: bool, path: Path):
         """The mesh file ``path`` (already checked by the guard) as a meshcat object.
 
-        A Collada file keeps its own materials unless the URDF gives one, and only the
-        images inside the allowed folders (:meth:`AssetGuard.collada`). An OBJ file is drawn
-        in the URDF's colour: its ``mtllib`` and the textures that names are never read.
+        A Collada or OBJ file keeps its own materials unless the URDF gives one (or a
+        colour is imposed, as for the ghost); then it reads only the images (and, for
+        OBJ, the ``mtllib`` files) inside the allowed folders (:meth:`AssetGuard.collada`,
+        :meth:`AssetGuard.obj`). With the URDF's colour, no file but the mesh is read.
         """
         suffix = path.suffix.lower()
         scale = np.diag([*np.asarray(obj.meshScale, float).ravel()[:3], 1.0])
         if not path.is_file() or suffix not in (".dae", ".stl", ".obj"):
             return None
+        own_materials = keep_file_materials and not obj.overrideMaterial
         if suffix == ".dae":
             text = path.read_text(errors="replace")
-            if keep_file_materials and not obj.overrideMaterial:
+            if own_materials:
                 text, resources = self.guard.collada(path, text)
-                shape = self.ColladaObject(text, resources, scale)
+                shape = self.FileObject(text, resources, scale)
             else:
                 shape = self.Shape(self.MeshFileGeometry(text, "dae"), material, scale)
         elif suffix == ".obj":
-            contents = path.read_text(errors="replace")
-            shape = self.Shape(self.MeshFileGeometry(contents, "obj"), material, scale)
+            text = path.read_text(errors="replace")
+            library = None
+            if own_materials:
+                text, library, resources = self.guard.obj(path, text)
+            if library is not None:
+                shape = self.FileObject(text, resources, scale, "obj", library)
+            else:
+                shape = self.Shape(self.MeshFileGeometry(text, "obj"), material, scale)
         else:
             stl = self.mg.StlMeshGeometry.from_file(str(path))
             shape = self.Shape(self.MeshFileGeometry(stl.contents, "stl"), material, scale)
