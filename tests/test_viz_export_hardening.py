@@ -404,6 +404,25 @@ def test_collada_15_refs_and_escaped_names_are_confined(site):
     )
 
 
+def test_compact_meshes_read_no_file(site):
+    builder = _SceneBuilder(site.load())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing is left out: nothing is read
+        shapes = [builder.scene_object(part, None, compact=True) for part in builder.parts]
+    assert all(shape is not None for shape in shapes)
+    summary = builder.guard.summary
+    assert summary.files == [] and summary.left_out == []
+    assert (summary.primitives, summary.triangles) == (1, 2)
+
+
+def test_a_collada_file_that_is_not_well_formed_is_confined_too(site):
+    guard = AssetGuard([site.robot_dir.resolve()], "arm")
+    text = "<COLLADA><library_images><image><init_from>../../outside/secret.png</init_from>"
+    with pytest.warns(viz.AssetPathWarning, match="secret.png"):
+        out, resources = guard.collada(site.dae, text)
+    assert "outside" not in out and list(resources.values()) == [PLACEHOLDER_IMAGE]
+
+
 def test_example_robot_data_meshes_are_inside_their_package_root(ur5):
     roots = allowed_roots(ur5)
     assert any(r.name == "example-robot-data" for r in roots)

@@ -428,11 +428,15 @@ _INIT_FROM = re.compile(
 
 
 def _collada_image_names(text: str) -> list[str]:
-    """The file names of a Collada document's ``<library_images>`` (as written, stripped)."""
+    """The file names of a Collada document's ``<library_images>`` (as written, stripped).
+
+    A document that is not well-formed XML gives the text of every ``<init_from>``.
+    """
     try:
         root = ET.fromstring(text)
-    except ET.ParseError:
-        return []
+    except ET.ParseError:  # not well-formed: take every <init_from>, to be safe
+        found = (unescape(m.group(2).strip()) for m in _INIT_FROM.finditer(text))
+        return list(dict.fromkeys(n for n in found if n))
     names: list[str] = []
     for element in root.iter():
         if not element.tag.endswith("library_images"):
