@@ -260,9 +260,37 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     _say(args, run.table())
+    _say(args, _gains_used(run))
     written = sorted(p.name for p in out.iterdir())
     _say(args, f"Wrote {out}: {', '.join(written)}")
+    health = run.health
+    if health is not None and not health.ok:
+        if args.accept_unhealthy:
+            _say(
+                args, "Health: failed, kept as a success (--accept-unhealthy):\n" + health.message()
+            )
+            return EXIT_OK
+        _error("rasmc: run failed (health check):\n  " + health.message().replace("\n", "\n  "))
+        _error("Pass --accept-unhealthy to keep such a run as a success.")
+        return EXIT_FAILED
     return EXIT_OK
+
+
+def _gains_used(run) -> str:
+    """The gains the controller used: the design table, or the given gains in one line."""
+    import numpy as np
+
+    ctl = run.result.scenario.get("controller", {})
+    if ctl.get("design"):
+        return "Gains designed from the model:\n" + ctl["design"]["table"]
+    keys = [k for k in ("c", "phi", "delta", "kp", "kd") if ctl.get(k) is not None]
+    if not keys and "gamma" not in ctl:
+        return ""
+    parts = [f"{k} = {np.round(np.asarray(ctl[k], float), 4).tolist()}" for k in keys]
+    if "gamma" in ctl:
+        g = np.diag(np.asarray(ctl["gamma"], float)) if np.ndim(ctl["gamma"]) == 2 else ctl["gamma"]
+        parts.append(f"diag(Gamma) in [{np.min(g):.3g}, {np.max(g):.3g}]")
+    return "Gains given: " + "; ".join(parts)
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -331,6 +359,8 @@ def _inspect_data(robot, base: bool) -> dict:
         "mass": float(sum(model.inertias[j].mass for j in range(1, model.njoints))),
         "gravity": robot.gravity_vector.tolist(),
         "end_effector_frame": robot.end_effector_frame(),
+        "controlled_joints": list(robot.joint_names),
+        "locked_joints": list(getattr(robot, "locked_joint_names", [])),
         "joints": joints,
         "full_parameters": [{"name": n, "value": v} for n, v in reg.parameter_table()],
     }
@@ -354,7 +384,10 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     from rasmc.robots import load_robot
 
     robot = load_robot(
-        args.robot, locked_joints=tuple(args.locked_joints or ()), fix_base=args.fix_base
+        args.robot,
+        locked_joints=tuple(args.locked_joints or ()),
+        fix_base=args.fix_base,
+        lock_grippers=not args.keep_grippers,
     )
     data = _inspect_data(robot, base=not args.no_base)
     if args.json:
@@ -364,6 +397,12 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
         f"Robot {data['name']!r}: nq = {data['nq']}, nv = {data['nv']}, "
         f"{data['bodies']} bodies, total mass {data['mass']:.4g} kg, "
         f"gravity {data['gravity']}, end-effector frame {data['end_effector_frame']!r}"
+    )
+    locked = data["locked_joints"]
+    print(
+        f"Controlled joints ({len(data['controlled_joints'])}): "
+        + ", ".join(data["controlled_joints"])
+        + (f"; locked: {', '.join(locked)}" if locked else "; none locked")
     )
     print("\nJoints (limits in rad or m; velocity [/s]; effort [N·m or N]):")
     cols = (
@@ -612,6 +651,12 @@ def build_parser() -> argparse.ArgumentParser:
         " (VALUE is read as TOML; repeatable)",
     )
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    p.add_argument(
+        "--accept-unhealthy",
+        action="store_true",
+        help="exit 0 even when the health check fails (saturation, a final error far above "
+        "the design's precision, S outside the layer)",
+    )
     _add_progress(p)
     p.set_defaults(func=_cmd_run)
 
@@ -653,6 +698,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="joints to lock (comma-separated)",
     )
     p.add_argument("--fix-base", action="store_true", help="lock a floating base")
+    p.add_argument(
+        "--keep-grippers", action="store_true", help="do not lock gripper and finger joints"
+    )
     p.add_argument("--no-base", action="store_true", help="skip the base parameters")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_inspect)
