@@ -77,6 +77,7 @@ class _Source:
     locked_joints: tuple[str, ...] = ()
     fix_base: bool = False
     lock_grippers: bool = True
+    allow_paths: tuple[str, ...] = ()  # further mesh folders (rasmc.viz reads only these)
 
 
 class Robot:
@@ -226,6 +227,7 @@ class Robot:
             tuple(locked_joints),
             fix_base,
             lock_grippers,
+            allow_paths=tuple(str(Path(p).resolve()) for p in allow_paths),
         )
         return cls._finish(
             model,
