@@ -185,3 +185,7 @@ class OutputExistsError(OutputFolderError, FileExistsError):
 
 class GainDesignError(ConfigurationError):
     """Gains (designed or given) that break a limit of the sampled loop or the actuators."""
+
+
+class StudyError(ScenarioError):
+    """A study file (:mod:`rasmc.study`) or a study's output folder is invalid."""
