@@ -75,7 +75,10 @@ def independent_run(example, duration=6.0, T=1e-3, sub=10):
 @pytest.mark.parametrize("example", [1, 2])
 def test_rasmc_matches_an_independent_implementation_sample_by_sample(example):
     duration = 6.0
-    ours = run_example(example, figures=False, duration=duration).result
+    # The fixed-step RK4 (10 steps a period) that the hand-written reference also uses.
+    ours = run_example(
+        example, figures=False, duration=duration, integrator="rk4", substeps=10
+    ).result
     ref = independent_run(example, duration)
     assert ours.q.shape == ref["q"].shape
     # Same arithmetic in another order: the runs agree to round-off (measured 1e-15 rad).

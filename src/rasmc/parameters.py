@@ -457,6 +457,11 @@ class Partition:
         """``(Y_E, Y_R)`` at one state (the regressor is evaluated once)."""
         return self.split(self.parameterization.regressor.evaluate(q, v, a, v_ref=v_ref))
 
+    def _evaluate_joint(self, q, v, a, v_ref=None) -> np.ndarray:
+        """``[Y_E Y_R]`` as one fresh ``(nv, m)`` array, without checks (controllers' step)."""
+        Y_full = self.parameterization.regressor._evaluate_into(q, v, a, v_ref)
+        return Y_full[:, self._sel] if self._sel is not None else Y_full @ self._P
+
     def true_values(self, robot: Robot, *, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """``(θ_E, θ_R)`` of ``robot`` (e.g. the plant), in this partition's order."""
         vals = self.parameterization.values(robot, check=check)

@@ -68,6 +68,13 @@ class Regressor:
         self.names: tuple[str, ...] = tuple(names)
         self._index = {n: k for k, n in enumerate(self.names)}
         self._zeros = np.zeros(self.nv)
+        # Work buffer of the hot path (:meth:`_evaluate_into`): the friction and armature
+        # blocks are diagonal, so only their diagonals are written per call (flat indices).
+        self._buf = np.zeros((self.nv, self.p))
+        idx = np.arange(self.nv)
+        self._flat_a = idx * self.p + self.n_rigid + idx
+        self._flat_v = self._flat_a + self.nv
+        self._flat_s = self._flat_a + 2 * self.nv
 
     @property
     def p(self) -> int:
@@ -100,25 +107,36 @@ class Regressor:
             ``Y`` such that ``Y @ θ`` is the joint torque [N·m], shape ``(nv, p)``.
         """
         q, v, a = self._check(q, v, a)
-        m, d = self._model, self._data
-        out = np.empty((self.nv, self.p))
+        if v_ref is not None:
+            v_ref = np.asarray(v_ref, float)
+            if v_ref.shape != (self.nv,):
+                raise ShapeError(f"v_ref has shape {v_ref.shape}; it must be ({self.nv},).")
+        return self._evaluate_into(q, v, a, v_ref).copy()
+
+    def _evaluate_into(self, q, v, a, v_ref=None) -> np.ndarray:
+        """:meth:`evaluate` without checks, into a work buffer overwritten by the next call.
+
+        For the controllers' step (arrays of the right shapes); callers must not keep the
+        result past their step.
+        """
+        m, d, out = self._model, self._data, self._buf
+        k = self.n_rigid
         if v_ref is None:
-            out[:, : self.n_rigid] = pin.computeJointTorqueRegressor(m, d, q, v, a)
+            out[:, :k] = pin.computeJointTorqueRegressor(m, d, q, v, a)
         else:
-            vr = np.asarray(v_ref, float)
-            if vr.shape != (self.nv,):
-                raise ShapeError(f"v_ref has shape {vr.shape}; it must be ({self.nv},).")
             z = self._zeros
+            # Polarisation identity (module docstring): exact for Christoffel-symbol C.
             y0 = pin.computeJointTorqueRegressor(m, d, q, z, a).copy()
-            yp = pin.computeJointTorqueRegressor(m, d, q, v + vr, z).copy()
-            ym = pin.computeJointTorqueRegressor(m, d, q, v - vr, z)
-            out[:, : self.n_rigid] = y0 + 0.25 * (yp - ym)
-        nv, k = self.nv, self.n_rigid
-        out[:, k:] = 0.0
-        idx = np.arange(nv)
-        out[idx, k + idx] = a
-        out[idx, k + nv + idx] = v
-        out[idx, k + 2 * nv + idx] = np.sign(v)
+            yp = pin.computeJointTorqueRegressor(m, d, q, v + v_ref, z).copy()
+            ym = pin.computeJointTorqueRegressor(m, d, q, v - v_ref, z)
+            yp -= ym
+            yp *= 0.25
+            yp += y0
+            out[:, :k] = yp
+        flat = out.reshape(-1)  # a view: the off-diagonal entries of these blocks stay 0
+        flat[self._flat_a] = a
+        flat[self._flat_v] = v
+        flat[self._flat_s] = np.sign(v)
         return out
 
     __call__ = evaluate

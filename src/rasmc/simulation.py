@@ -38,9 +38,25 @@ from rasmc.results import SimulationResult
 from rasmc.robot import Robot
 from rasmc.trajectories import Reference, check_limits
 
-__all__ = ["INTEGRATORS", "Plant", "PlantEvent", "simulate"]
+__all__ = [
+    "CROSSING_DEPTH",
+    "ENGINES",
+    "IMEX_SUBSTEPS",
+    "INTEGRATORS",
+    "Plant",
+    "PlantEvent",
+    "damping_rate",
+    "plant_steps",
+    "simulate",
+]
 
-INTEGRATORS = ("rk4", "euler", "semi_implicit_euler")
+INTEGRATORS = ("auto", "rk4", "imex", "euler", "semi_implicit_euler")
+#: Plant engines: Pinocchio's ABA integrated here, or MuJoCo stepping the same robot.
+ENGINES = ("pinocchio", "mujoco")
+#: Halvings of a plant step in which a Coulomb joint's velocity changes sign ("auto").
+CROSSING_DEPTH = 8
+#: Plant steps per control period of the implicit-damping integrator ("auto" on stiff plants).
+IMEX_SUBSTEPS = 4
 
 
 @dataclass(frozen=True)
@@ -69,6 +85,9 @@ class Plant:
             ``q̇ = 0``: a round-off velocity switches on the full Coulomb torque, and a
             resting joint chatters about zero velocity (amplitude ~ ``h ξ / M``) instead
             of sticking.
+        engine: ``"pinocchio"`` (default: ABA, integrated by :func:`simulate`) or
+            ``"mujoco"`` (the same robot stepped by MuJoCo, extra ``rasmc[mujoco]``; see
+            :mod:`rasmc.mujoco_engine` for where its friction model differs).
     """
 
     robot: Robot
@@ -79,8 +98,20 @@ class Plant:
     noise_v: float = 0.0
     noise_seed: int = 0
     coulomb_smoothing: float = 0.0
+    engine: str = "pinocchio"
 
     def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise ConfigurationError(f"engine must be one of {ENGINES}; got {self.engine!r}.")
+        if self.engine == "mujoco":
+            from rasmc.mujoco_engine import require_mujoco
+
+            require_mujoco()
+            if self.coulomb_smoothing:
+                raise ConfigurationError(
+                    "coulomb_smoothing applies to the Pinocchio engine; MuJoCo models dry "
+                    "friction as frictionloss. Use engine='pinocchio' or coulomb_smoothing=0."
+                )
         if self.disturbance is None:
             self.disturbance = ZeroDisturbance(self.robot.nv)
         if self.disturbance.nv != self.robot.nv:
@@ -137,7 +168,37 @@ class Plant:
             "noise_v": self.noise_v,
             "noise_seed": self.noise_seed,
             "coulomb_smoothing": self.coulomb_smoothing,
+            "engine": self.engine,
         }
+
+
+def damping_rate(robot: Robot, samples: int = 8, seed: int = 0) -> float:
+    r"""The plant's fastest viscous decay rate ``λ = max_q λ_max(M(q)⁻¹ D)`` [1/s].
+
+    ``D = diag(damping)`` from the URDF. An explicit method is stable on a plant step ``h``
+    only while ``h λ`` is small (RK4: ``h λ < 2.78``); a light joint with URDF damping makes
+    ``λ`` large (xarm7's wrist ≈ 1.5·10⁴ 1/s). Estimated on the reference posture, the
+    neutral one and ``samples`` seeded random configurations (an estimate: it selects the
+    method, and the implicit one is stable whatever ``λ``).
+    """
+    damping = np.array(robot.model.damping, float)
+    if not np.any(damping > 0):
+        return 0.0
+    rng = np.random.default_rng(seed)
+    configurations = [robot.q_reference, robot.neutral()]
+    configurations += [robot.random_configuration(rng) for _ in range(samples)]
+    root = np.sqrt(damping)
+    lam = 0.0
+    for q in configurations:
+        Minv = np.linalg.inv(robot.mass_matrix(q))
+        sym = root[:, None] * Minv * root[None, :]  # D^½ M⁻¹ D^½, same spectrum as M⁻¹ D
+        lam = max(lam, float(np.linalg.eigvalsh(sym)[-1]))
+    return lam
+
+
+# ARS(2,2,2) of Ascher, Ruuth and Spiteri (1997): second order, L-stable implicit part.
+_ARS_G = 1.0 - 1.0 / math.sqrt(2.0)
+_ARS_D = 1.0 - 1.0 / (2.0 * _ARS_G)
 
 
 class _Dynamics:
@@ -156,41 +217,120 @@ class _Dynamics:
         self.no_disturbance = isinstance(disturbance, ZeroDisturbance)
         self.has_viscous = bool(np.any(self.damping))
         self.has_coulomb = bool(np.any(self.coulomb))
+        self.coulomb_joints = self.coulomb > 0
+        self._implicit: dict[float, tuple[pin.Model, pin.Data]] = {}
+        self._zero_v = np.zeros(robot.nv)
+        # The inlined RK4 (same arithmetic as accel's, with zero terms written out).
+        self.lean = self.no_disturbance and not self.continuous and not self.smoothing
 
     def coords(self, q):
         return pin.difference(self.model, self.q0, q) if self.continuous else q
 
-    def accel(self, t, q, v, tau):
+    def _input(self, t, q, v, tau):
+        """``τ + d − ξ ⊙ sgn(v)``: the generalised force without the viscous term."""
         u = tau if self.no_disturbance else tau + self.disturbance(t, self.coords(q), v)
-        if self.has_viscous:
-            u = u - self.damping * v
         if self.has_coulomb:
             slip = np.tanh(v / self.smoothing) if self.smoothing else np.sign(v)
             u = u - self.coulomb * slip
+        return u
+
+    def accel(self, t, q, v, tau):
+        u = self._input(t, q, v, tau)
+        if self.has_viscous:
+            u = u - self.damping * v
         return pin.aba(self.model, self.data, q, v, u)
 
     def integrate(self, q, dq):
         """``q ⊕ dq`` (plain addition where the configuration space is a vector space)."""
         return pin.integrate(self.model, q, dq) if self.continuous else q + dq
 
+    def rk4(self, t, q, v, tau, h):
+        if self.lean:
+            return self._rk4_lean(q, v, tau, h)
+        hh = 0.5 * h
+        a1 = self.accel(t, q, v, tau)
+        v2 = v + hh * a1
+        a2 = self.accel(t + hh, self.integrate(q, hh * v), v2, tau)
+        v3 = v + hh * a2
+        a3 = self.accel(t + hh, self.integrate(q, hh * v2), v3, tau)
+        v4 = v + h * a3
+        a4 = self.accel(t + h, self.integrate(q, h * v3), v4, tau)
+        q_new = self.integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
+        v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+        return q_new, v_new
+
+    def _rk4_lean(self, q, v, tau, h):
+        """:meth:`rk4` inlined for a vector configuration space and no disturbance."""
+        m, d, D, X, aba, sign = self.model, self.data, self.damping, self.coulomb, pin.aba, np.sign
+        hh = 0.5 * h
+        a1 = aba(m, d, q, v, tau - D * v - X * sign(v))
+        v2 = v + hh * a1
+        a2 = aba(m, d, q + hh * v, v2, tau - D * v2 - X * sign(v2))
+        v3 = v + hh * a2
+        a3 = aba(m, d, q + hh * v2, v3, tau - D * v3 - X * sign(v3))
+        v4 = v + h * a3
+        a4 = aba(m, d, q + h * v3, v4, tau - D * v4 - X * sign(v4))
+        h6 = h / 6.0
+        return q + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+
+    def _solver(self, h: float):
+        """``x ↦ (M(q) + γ h D)⁻¹ x``: ABA at zero velocity on a copy of the model whose
+        armature carries ``γ h D`` and whose gravity is zero (no hand-written dynamics).
+        """
+        if h not in self._implicit:
+            model = self.model.copy()
+            model.armature = np.array(self.model.armature) + _ARS_G * h * self.damping
+            model.gravity = pin.Motion.Zero()
+            self._implicit[h] = (model, model.createData())
+        return self._implicit[h]
+
+    def imex(self, t, q, v, tau, h):
+        r"""One ARS(2,2,2) step: viscous damping implicit, everything else explicit.
+
+        ``v̇ = a_E(q, v) + g_I(q, v)`` with ``a_E = aba(q, v, τ + d − ξ sgn v)`` and
+        ``g_I = −M⁻¹ D v``. An implicit stage ``V = W + γ h g_I(Q, V)`` is linear in ``V``:
+        ``(M(Q) + γ h D) g_I = −D W``. Four ABA calls, like RK4.
+        """
+        if not self.has_viscous:
+            return self.rk4(t, q, v, tau, h)
+        g, dlt = _ARS_G, _ARS_D
+        model, data = self._solver(h)
+        z, D = self._zero_v, self.damping
+        a1 = pin.aba(self.model, self.data, q, v, self._input(t, q, v, tau))
+        q2 = self.integrate(q, (g * h) * v)
+        w2 = v + (g * h) * a1
+        i2 = pin.aba(model, data, q2, z, -D * w2)  # g_I at stage 2
+        v2 = w2 + (g * h) * i2
+        a2 = pin.aba(self.model, self.data, q2, v2, self._input(t + g * h, q2, v2, tau))
+        q3 = self.integrate(q, h * (dlt * v + (1.0 - dlt) * v2))
+        w3 = v + h * (dlt * a1 + (1.0 - dlt) * a2 + (1.0 - g) * i2)
+        i3 = pin.aba(model, data, q3, z, -D * w3)
+        return q3, w3 + (g * h) * i3
+
     def step(self, integrator: str, t, q, v, tau, h):
         if integrator == "rk4":
-            hh = 0.5 * h
-            a1 = self.accel(t, q, v, tau)
-            v2 = v + hh * a1
-            a2 = self.accel(t + hh, self.integrate(q, hh * v), v2, tau)
-            v3 = v + hh * a2
-            a3 = self.accel(t + hh, self.integrate(q, hh * v2), v3, tau)
-            v4 = v + h * a3
-            a4 = self.accel(t + h, self.integrate(q, h * v3), v4, tau)
-            q_new = self.integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
-            v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
-            return q_new, v_new
+            return self.rk4(t, q, v, tau, h)
+        if integrator == "imex":
+            return self.imex(t, q, v, tau, h)
         a = self.accel(t, q, v, tau)
         if integrator == "euler":
             return self.integrate(q, h * v), v + h * a
         v_new = v + h * a  # semi-implicit (symplectic) Euler
         return self.integrate(q, h * v_new), v_new
+
+    def advance(self, integrator: str, t, q, v, tau, h, depth: int):
+        """One plant step; halved (recursively, ``depth`` times at most) where a joint with
+        Coulomb friction changes the sign of its velocity, so that the jump of ``ξ sgn(v)``
+        costs an error of the order of ``h / 2^depth`` instead of ``h``.
+        """
+        q1, v1 = self.step(integrator, t, q, v, tau, h)
+        if depth and self.has_coulomb:
+            crossed = self.coulomb_joints & (np.sign(v1) != np.sign(v))
+            if crossed.any():
+                hh = 0.5 * h
+                qm, vm = self.advance(integrator, t, q, v, tau, hh, depth - 1)
+                return self.advance(integrator, t + hh, qm, vm, tau, hh, depth - 1)
+        return q1, v1
 
 
 def _as_configuration(robot: Robot, x, what: str) -> np.ndarray:
@@ -204,6 +344,28 @@ def _as_configuration(robot: Robot, x, what: str) -> np.ndarray:
     )
 
 
+def plant_steps(
+    plant: Plant, control_period: float, integrator: str = "auto", substeps: int | None = None
+) -> tuple[str, int, float]:
+    """The plant's integration for one control period: ``(method, substeps, λ)``.
+
+    ``"auto"`` chooses from the plant (see :func:`simulate`): RK4 with
+    ``max(1, ⌈T λ⌉)`` steps while ``T λ ≤ 4`` (``λ`` from :func:`damping_rate`), otherwise the
+    implicit-damping ARS(2,2,2) with :data:`IMEX_SUBSTEPS` steps. Given ``substeps`` are kept.
+    """
+    lam = max(damping_rate(r) for r in (plant.robot, *(ev.robot for ev in plant.events)))
+    if integrator == "auto":
+        integrator = "rk4" if control_period * lam <= 4.0 else "imex"
+    if substeps is None:
+        if integrator == "rk4":
+            substeps = max(1, math.ceil(control_period * lam - 1e-9))
+        elif integrator == "imex":
+            substeps = IMEX_SUBSTEPS
+        else:
+            substeps = max(10, math.ceil(2.0 * control_period * lam))
+    return integrator, int(substeps), lam
+
+
 def simulate(
     controller: Controller,
     plant: Plant,
@@ -213,8 +375,9 @@ def simulate(
     q0=None,
     v0=None,
     control_period: float = 1e-3,
-    substeps: int = 10,
-    integrator: str = "rk4",
+    substeps: int | None = None,
+    integrator: str = "auto",
+    crossing_depth: int | None = None,
     max_velocity: float | None = None,
     check_reference: bool = True,
     progress: Callable[[float], None] | None = None,
@@ -223,18 +386,38 @@ def simulate(
 ) -> SimulationResult:
     """Run the closed loop for ``duration`` seconds.
 
+    **The plant's integration.** The torque is held over each control period, so between
+    two instants the plant is smooth except where a joint with Coulomb friction changes
+    the sign of its velocity. ``integrator="auto"`` (default) chooses from the plant:
+
+    - RK4 (fourth order) when the plant's fastest viscous rate ``λ`` (:func:`damping_rate`)
+      allows it: ``max(1, ⌈T λ⌉)`` steps per period ``T`` while ``T λ ≤ 4``;
+    - otherwise ``"imex"``: ARS(2,2,2), second order, with the viscous damping implicit
+      (``(M + γ h D)`` solved by ABA on a model whose armature carries ``γ h D``), stable
+      whatever the damping, :data:`IMEX_SUBSTEPS` steps per period;
+    - in both, a step in which a Coulomb joint's velocity changes sign is halved,
+      recursively, ``crossing_depth`` times (default :data:`CROSSING_DEPTH`): the jump of
+      ``ξ sgn(v)`` then costs ``O(h / 2^depth)`` instead of ``O(h)``.
+
+    ``integrator="rk4"`` with ``substeps`` given is the fixed-step RK4 of earlier versions
+    (no halving unless ``crossing_depth`` is given).
+
     Args:
         controller: Built from the nominal model; it is :meth:`~Controller.reset` first.
         plant: The true system.
         reference: An object with ``sample(t)`` returning ``.q, .v, .a`` (joint coordinates,
-            each ``(nv,)``), e.g. from :mod:`rasmc.trajectories`.
+            each ``(nv,)``), e.g. from :mod:`rasmc.trajectories` (sampled once, for all
+            control instants, before the run).
         duration: Length of the run [s].
         q0: Initial configuration ``(nq,)`` or joint coordinates ``(nv,)``. Default: the
             reference at ``t = 0``.
         v0: Initial velocity ``(nv,)``. Default: the reference velocity at ``t = 0``.
         control_period: Sampling period of the digital controller [s] (1 kHz default).
-        substeps: Integration steps per control period (plant step = period / substeps).
-        integrator: ``"rk4"`` (default), ``"euler"`` or ``"semi_implicit_euler"``.
+        substeps: Plant steps per control period (default: chosen from the plant).
+        integrator: ``"auto"`` (default), ``"rk4"``, ``"imex"``, ``"euler"`` or
+            ``"semi_implicit_euler"``.
+        crossing_depth: Halvings of a step across a Coulomb sign change (default
+            :data:`CROSSING_DEPTH` for ``"auto"`` and ``"imex"``, 0 otherwise).
         max_velocity: A joint speed above this [rad/s] means divergence. Default:
             ``50 × max(velocity limit, 1)`` per joint.
         check_reference: Refuse a reference (from :mod:`rasmc.trajectories`) that leaves
@@ -260,24 +443,50 @@ def simulate(
         raise ConfigurationError(f"duration must be a positive number of seconds; got {duration}.")
     if not (control_period > 0 and math.isfinite(control_period)):
         raise ConfigurationError(f"control_period must be positive [s]; got {control_period}.")
-    if int(substeps) != substeps or substeps < 1:
-        raise ConfigurationError(f"substeps must be a positive integer; got {substeps}.")
+    if substeps is not None and (int(substeps) != substeps or substeps < 1):
+        raise ConfigurationError(
+            f"substeps must be a positive integer (or None: chosen from the plant); got {substeps}."
+        )
+    if crossing_depth is not None and (
+        int(crossing_depth) != crossing_depth or not 0 <= crossing_depth <= 20
+    ):
+        raise ConfigurationError(
+            f"crossing_depth must be an integer in 0..20 (halvings of a plant step); "
+            f"got {crossing_depth}."
+        )
     nominal, true0 = controller.robot, plant.robot
     if nominal.nq != true0.nq or nominal.nv != true0.nv:
         raise ShapeError(
             f"The controller's model ({nominal.name!r}, nq={nominal.nq}, nv={nominal.nv}) and "
             f"the plant ({true0.name!r}, nq={true0.nq}, nv={true0.nv}) differ in size."
         )
+    requested = integrator
+    integrator, substeps, lam = plant_steps(plant, control_period, integrator, substeps)
+    if crossing_depth is None:
+        crossing_depth = CROSSING_DEPTH if requested in ("auto", "imex") else 0
+    depth = int(crossing_depth) if integrator in ("rk4", "imex") else 0
     nq, nv = true0.nq, true0.nv
     n_steps = int(round(duration / control_period))
     N = n_steps + 1
     h = control_period / substeps
+    ts = np.arange(N) * control_period
 
     if check_reference and isinstance(reference, Reference):
         check_limits(reference, true0, t_end=duration)
-    ref0 = reference.sample(0.0)
-    q = _as_configuration(true0, ref0.q if q0 is None else q0, "q0")
-    v = np.array(ref0.v if v0 is None else v0, float).reshape(-1)
+    # The reference at every control instant, up front (one vectorised call).
+    if isinstance(reference, Reference):
+        ref_all = reference.sample(ts)
+        Qd, Vd, Ad = (
+            np.asarray(x, float).reshape(N, nv) for x in (ref_all.q, ref_all.v, ref_all.a)
+        )
+    else:
+        rows = [reference.sample(float(t)) for t in ts]
+        Qd, Vd, Ad = (
+            np.array([np.asarray(getattr(r, f), float) for r in rows]).reshape(N, nv)
+            for f in ("q", "v", "a")
+        )
+    q = _as_configuration(true0, Qd[0] if q0 is None else q0, "q0")
+    v = np.array(Vd[0] if v0 is None else v0, float).reshape(-1)
     if v.shape != (nv,):
         raise ShapeError(f"v0 must have shape ({nv},); got {v.shape}.")
     if max_velocity is None:
@@ -287,12 +496,11 @@ def simulate(
     else:
         vmax = np.full(nv, float(max_velocity))
 
-    # Lyapunov bookkeeping (adaptive controllers with a partition and Γ).
+    # Lyapunov bookkeeping (adaptive controllers with a partition and Γ), after the run.
     partition = getattr(controller, "partition", None)
     gamma = getattr(controller, "gamma", None)
     phi = getattr(controller, "phi", None)
     L = len(controller.estimated_names)
-    gamma_inv = np.linalg.inv(gamma) if gamma is not None and L else np.zeros((0, 0))
     truth_cache: dict[int, tuple[np.ndarray, float]] = {}
 
     def theta_true_of(robot: Robot) -> np.ndarray:
@@ -306,19 +514,18 @@ def simulate(
         return truth_cache[key][0]
 
     rng = np.random.default_rng(plant.noise_seed)
+    noisy = bool(plant.noise_q or plant.noise_v)
     effort = true0.effort_limit
     clip = plant.saturate & np.isfinite(effort) & (effort > 0)
+    any_clip = bool(clip.any())
+    bound = np.where(clip, effort, np.inf)
     lo_lim, hi_lim = true0.coordinate_limits()
 
     log = {
-        "t": np.zeros(N),
         "q": np.zeros((N, nq)),
         "v": np.zeros((N, nv)),
         "q_measured": np.zeros((N, nq)),
         "v_measured": np.zeros((N, nv)),
-        "q_d": np.zeros((N, nq)),
-        "v_d": np.zeros((N, nv)),
-        "a_d": np.zeros((N, nv)),
         "e": np.zeros((N, nv)),
         "e_dot": np.zeros((N, nv)),
         "S": np.zeros((N, nv)),
@@ -326,18 +533,26 @@ def simulate(
         "tau_applied": np.zeros((N, nv)),
         "gain": np.zeros((N, nv)),
         "theta_hat": np.zeros((N, L)),
-        "theta_true": np.zeros((N, L)),
-        "V": np.full(N, np.nan),
-        "V_phi": np.full(N, np.nan),
-        "disturbance": np.zeros((N, nv)),
-        "saturated": np.zeros((N, nv), bool),
-        "limit_violation": np.zeros((N, nv), bool),
     }
-    dyn_cache: dict[int, _Dynamics] = {}
+    # The model in force at each control instant (payload events), as segments.
+    segments: list[tuple[int, Robot]] = []
+    for k_ev in range(N) if plant.events else [0]:
+        robot_k = plant.robot_at(k_ev * control_period)
+        if not segments or robot_k is not segments[-1][1]:
+            segments.append((k_ev, robot_k))
+    switch_at = {k0: robot for k0, robot in segments}
+    use_mujoco = plant.engine == "mujoco"
+    no_disturbance = isinstance(plant.disturbance, ZeroDisturbance)
+    dyn_cache: dict[int, object] = {}
 
-    def dynamics_of(robot: Robot) -> _Dynamics:
+    def dynamics_of(robot: Robot):
         if id(robot) not in dyn_cache:
-            dyn_cache[id(robot)] = _Dynamics(robot, plant.disturbance, plant.coulomb_smoothing)
+            if use_mujoco:
+                from rasmc.mujoco_engine import MujocoPlant
+
+                dyn_cache[id(robot)] = MujocoPlant(robot, timestep=h)
+            else:
+                dyn_cache[id(robot)] = _Dynamics(robot, plant.disturbance, plant.coulomb_smoothing)
         return dyn_cache[id(robot)]
 
     meta = {
@@ -349,6 +564,10 @@ def simulate(
         "control_period": float(control_period),
         "substeps": int(substeps),
         "integrator": integrator,
+        "integrator_requested": requested,
+        "crossing_depth": depth,
+        "damping_rate": lam,
+        "engine": plant.engine,
         "q0": q.tolist(),
         "v0": v.tolist(),
     }
@@ -358,6 +577,27 @@ def simulate(
     events_log: list[dict] = []
 
     def build(n_rows: int, completed: bool, reason: str = "") -> SimulationResult:
+        arrays = {k: a[:n_rows] for k, a in log.items()}
+        arrays.update(
+            _derived(
+                arrays,
+                n_rows,
+                ts,
+                Qd,
+                Vd,
+                Ad,
+                true0,
+                plant,
+                segments,
+                theta_true_of,
+                gamma,
+                phi,
+                L,
+                lo_lim,
+                hi_lim,
+                noisy,
+            )
+        )
         info = {
             "completed": completed,
             "reason": reason,
@@ -366,80 +606,68 @@ def simulate(
             "steps": n_rows,
             "representation_residual": max((v[1] for v in truth_cache.values()), default=0.0),
         }
-        res = SimulationResult(
-            **{k: a[:n_rows] for k, a in log.items()}, scenario=meta, names=names, info=info
-        )
+        res = SimulationResult(**arrays, scenario=meta, names=names, info=info)
         if save_to is not None:
             res.save(save_to)
         return res
 
+    log_q, log_v, log_tau, log_app = log["q"], log["v"], log["tau"], log["tau_applied"]
+    log_qm, log_vm = log["q_measured"], log["v_measured"]
+    log_e, log_ed, log_S, log_k, log_th = (
+        log["e"],
+        log["e_dot"],
+        log["S"],
+        log["gain"],
+        log["theta_hat"],
+    )
     controller.reset()
     wall0 = _time.perf_counter()
     report_every = max(1, N // 100)
     k = 0
-    current = None
+    dyn = None
     try:
         for k in range(N):
             t = k * control_period
-            robot_now = plant.robot_at(t)
-            if robot_now is not current:
-                if current is not None:
+            if k in switch_at:
+                robot_now = switch_at[k]
+                if k:
                     label = next((ev.label for ev in plant.events if ev.robot is robot_now), "")
                     events_log.append({"t": t, "type": "model_change", "label": label})
-                current = robot_now
                 dyn = dynamics_of(robot_now)
-                theta_true = theta_true_of(robot_now)
             # Measurement (what the controller sees).
-            if plant.noise_q or plant.noise_v:
+            if noisy:
                 q_meas = pin.integrate(true0.model, q, plant.noise_q * rng.standard_normal(nv))
                 v_meas = v + plant.noise_v * rng.standard_normal(nv)
+                log_qm[k], log_vm[k] = q_meas, v_meas
             else:
                 q_meas, v_meas = q, v
-            ref = reference.sample(t)
-            q_d, v_d, a_d = (
-                np.asarray(ref.q, float),
-                np.asarray(ref.v, float),
-                np.asarray(ref.a, float),
-            )
             tau = np.asarray(
-                controller.compute_torque(t, q_meas.copy(), v_meas.copy(), q_d, v_d, a_d), float
+                controller.compute_torque(t, q_meas.copy(), v_meas.copy(), Qd[k], Vd[k], Ad[k]),
+                float,
             )
-            if tau.shape != (nv,) or not np.all(np.isfinite(tau)):
+            if tau.shape != (nv,) or not np.isfinite(tau).all():
                 raise DivergenceError(
                     "The controller returned a non-finite or wrong-shaped torque at "
                     f"t = {t:.4f} s: {tau}."
                 )
-            tau_app = np.where(clip, np.clip(tau, -effort, effort), tau)
+            tau_app = np.minimum(np.maximum(tau, -bound), bound) if any_clip else tau
+            log_q[k], log_v[k] = q, v
+            log_tau[k], log_app[k] = tau, tau_app
             step = controller.last_step
-            coords = dyn.coords(q)
-            log["t"][k] = t
-            log["q"][k], log["v"][k] = q, v
-            log["q_measured"][k], log["v_measured"][k] = q_meas, v_meas
-            log["q_d"][k] = true0.configuration(q_d) if true0.has_continuous_joints else q_d
-            log["v_d"][k], log["a_d"][k] = v_d, a_d
-            log["tau"][k], log["tau_applied"][k] = tau, tau_app
-            log["saturated"][k] = tau_app != tau
-            log["limit_violation"][k] = (coords < lo_lim - 1e-9) | (coords > hi_lim + 1e-9)
-            log["disturbance"][k] = plant.disturbance(t, coords, v)
             if step is not None:
-                log["e"][k], log["e_dot"][k], log["S"][k] = step.e, step.e_dot, step.S
-                log["gain"][k] = step.gain
-                log["theta_hat"][k] = step.theta_hat if L else 0.0
-            if L:
-                log["theta_true"][k] = theta_true
-            if gamma is not None:
-                M = robot_now.mass_matrix(q)
-                S = step.S
-                th_err = step.theta_hat - theta_true
-                adapt_term = 0.5 * th_err @ gamma_inv @ th_err
-                log["V"][k] = 0.5 * S @ M @ S + adapt_term
-                S_phi = S if phi is None else S - phi * np.clip(S / phi, -1, 1)
-                log["V_phi"][k] = 0.5 * S_phi @ M @ S_phi + adapt_term
+                log_e[k], log_ed[k], log_S[k], log_k[k] = step.e, step.e_dot, step.S, step.gain
+                if L:
+                    log_th[k] = step.theta_hat
             if k == N - 1:
                 break
-            for i in range(substeps):
-                q, v = dyn.step(integrator, t + i * h, q, v, tau_app, h)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.any(np.abs(v) > vmax):
+            if use_mujoco:
+                # MuJoCo steps in C: the disturbance is sampled at t_k and held (ZOH).
+                d_k = None if no_disturbance else plant.disturbance(t, true0.coordinates(q), v)
+                q, v = dyn.advance(q, v, tau_app if d_k is None else tau_app + d_k, substeps)
+            else:
+                for i in range(substeps):
+                    q, v = dyn.advance(integrator, t + i * h, q, v, tau_app, h, depth)
+            if not (np.abs(v) <= vmax).all():  # also catches NaN (a NaN q makes v NaN)
                 bad = int(np.argmax(np.abs(v) / vmax)) if np.all(np.isfinite(v)) else 0
                 partial = build(k + 1, False, "diverged")
                 raise DivergenceError(
@@ -466,3 +694,79 @@ def simulate(
     if progress is not None:
         progress(1.0)
     return build(N, True)
+
+
+def _derived(
+    arrays,
+    n,
+    ts,
+    Qd,
+    Vd,
+    Ad,
+    true0,
+    plant,
+    segments,
+    theta_true_of,
+    gamma,
+    phi,
+    L,
+    lo_lim,
+    hi_lim,
+    noisy,
+) -> dict[str, np.ndarray]:
+    """The logs that only the result needs, computed after the run from the logged rows.
+
+    Time, reference, measurement copies, saturation and limit flags, the disturbance at the
+    sample instants, ``θ_E`` of the plant and the Lyapunov functions of eqs. (13), (26).
+    """
+    q, v, S, th_hat = arrays["q"], arrays["v"], arrays["S"], arrays["theta_hat"]
+    nv = true0.nv
+    out: dict[str, np.ndarray] = {"t": ts[:n].copy(), "v_d": Vd[:n].copy(), "a_d": Ad[:n].copy()}
+    if true0.has_continuous_joints:
+        out["q_d"] = np.array([true0.configuration(x) for x in Qd[:n]]).reshape(n, true0.nq)
+        q0 = pin.neutral(true0.model)
+        coords = np.array([pin.difference(true0.model, q0, x) for x in q]).reshape(n, nv)
+    else:
+        out["q_d"] = Qd[:n].copy()
+        coords = q
+    if not noisy:
+        arrays["q_measured"][:] = q
+        arrays["v_measured"][:] = v
+    out["saturated"] = arrays["tau_applied"] != arrays["tau"]
+    out["limit_violation"] = (coords < lo_lim - 1e-9) | (coords > hi_lim + 1e-9)
+    if isinstance(plant.disturbance, ZeroDisturbance):
+        out["disturbance"] = np.zeros((n, nv))
+    else:
+        out["disturbance"] = np.array(
+            [plant.disturbance(float(ts[k]), coords[k], v[k]) for k in range(n)]
+        ).reshape(n, nv)
+    theta_true = np.zeros((n, L))
+    V = np.full(n, np.nan)
+    V_phi = np.full(n, np.nan)
+    gamma_inv = np.linalg.inv(gamma) if gamma is not None and L else np.zeros((0, 0))
+    bounds = [k0 for k0, _ in segments[1:]] + [n]
+    for (k0, robot), k1 in zip(segments, bounds, strict=True):
+        k1 = min(k1, n)
+        if k0 >= k1:
+            continue
+        th = theta_true_of(robot)
+        if L:
+            theta_true[k0:k1] = th
+        if gamma is None:
+            continue
+        model, data = robot.model, robot.model.createData()
+        Ss = S[k0:k1]
+        Sp = Ss if phi is None else Ss - phi * np.clip(Ss / phi, -1, 1)
+        err = th_hat[k0:k1] - th
+        adapt = 0.5 * np.einsum("ki,ij,kj->k", err, gamma_inv, err) if L else 0.0
+        # M(q_k) for the segment's rows (crba fills the upper triangle), then Sᵀ M S.
+        Ms = np.triu(np.array([pin.crba(model, data, qk) for qk in q[k0:k1]]))
+        diag = np.diagonal(Ms, axis1=1, axis2=2)
+        quad = 2.0 * np.einsum("ki,kij,kj->k", Ss, Ms, Ss) - np.einsum("ki,ki,ki->k", diag, Ss, Ss)
+        quad_p = 2.0 * np.einsum("ki,kij,kj->k", Sp, Ms, Sp) - np.einsum(
+            "ki,ki,ki->k", diag, Sp, Sp
+        )
+        V[k0:k1] = 0.5 * quad + adapt
+        V_phi[k0:k1] = 0.5 * quad_p + adapt
+    out.update(theta_true=theta_true, V=V, V_phi=V_phi)
+    return out

@@ -74,6 +74,8 @@ class AdaptiveController(Controller):
         self._theta_hat = self.theta_hat_E0.copy()
         self._rate = np.zeros_like(self._theta_hat)
         self._t_prev: float | None = None
+        self._gamma_seen = None
+        self._gamma_diag: np.ndarray | None = None
 
     @property
     def theta_hat(self) -> np.ndarray:
@@ -93,4 +95,10 @@ class AdaptiveController(Controller):
 
     def _set_rate(self, Y_E: np.ndarray, S: np.ndarray) -> None:
         """``θ̂_E' = −Γ Y_Eᵀ S`` (eq. (12); eq. (25) with ``S_φ``), used by the next step."""
-        self._rate = -self.gamma @ (Y_E.T @ S)
+        g = self.gamma
+        if g is not self._gamma_seen:  # Γ diagonal: a product with its diagonal
+            self._gamma_seen = g
+            diag = np.diagonal(g)
+            self._gamma_diag = diag.copy() if np.array_equal(g, np.diag(diag)) else None
+        y = S @ Y_E  # = Y_Eᵀ S
+        self._rate = -(self._gamma_diag * y) if self._gamma_diag is not None else -(g @ y)

@@ -93,5 +93,6 @@ class Controller(ABC):
                 f"{self.name}: q must be ({robot.nq},) and v ({robot.nv},); "
                 f"got {q.shape} and {v.shape}."
             )
-        q_d_conf = robot.configuration(q_d) if robot.has_continuous_joints else q_d
-        return robot.difference(q_d_conf, q), v - v_d
+        if not robot.has_continuous_joints:
+            return q - q_d, v - v_d
+        return robot.difference(robot.configuration(q_d), q), v - v_d

@@ -148,6 +148,14 @@ class DisturbanceBound:
                 )
                 ds.append(arr)
             self.values.append(tuple(ds))
+        first = self.values[0]
+        simple = len(self.values) == 1 and not (np.any(first[1]) or np.any(first[2]))
+        self._constant_d1 = first[0] if simple else None
+
+    @property
+    def constant_d1(self) -> np.ndarray | None:
+        """``d¹`` when the bound is that constant (one segment, ``d² = d³ = 0``), else None."""
+        return self._constant_d1
 
     @classmethod
     def constant(cls, nv: int, d1=0.0, d2=0.0, d3=0.0) -> DisturbanceBound:

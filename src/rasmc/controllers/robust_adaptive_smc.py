@@ -95,28 +95,40 @@ class RobustAdaptiveSMC(AdaptiveController):
     def compute_torque(self, t, q, v, q_d, v_d, a_d):
         """The torque of eq. (10)/(23) at ``t``; also advances ``θ̂_E`` (forward Euler)."""
         theta_E = self._advance(t)
-
         e, e_dot = self._errors(q, v, q_d, v_d)
-        S = e_dot + self.c * e  # eq. (8)
-        a_r = a_d - self.c * e_dot  # so that M Ṡ = τ + d − Y(q, v, a_r) θ (eq. (17))
-        Y_E, Y_R = self.partition.evaluate(q, v, a_r)
-        if self.phi is None:
+        c = self.c
+        S = e_dot + c * e  # eq. (8)
+        a_r = a_d - c * e_dot  # so that M Ṡ = τ + d − Y(q, v, a_r) θ (eq. (17))
+        # [Y_E Y_R] from one regressor call and one product (Y_E, Y_R are views of it).
+        Y = self.partition._evaluate_joint(q, v, a_r)
+        L = theta_E.shape[0]
+        Y_E, Y_R = Y[:, :L], Y[:, L:]
+        phi = self.phi
+        if phi is None:
             switch = np.sign(S)  # eq. (11)
             S_adapt = S  # eq. (12)
         else:
-            switch = sat(S / self.phi)  # eq. (24)
-            S_adapt = S - self.phi * switch  # S_φ, eq. (25)
-        q_coord = self.robot.coordinates(q) if self.robot.has_continuous_joints else q
-        k = (
-            np.abs(Y_R) @ self.A  # Σ_j |Y_R,ij| A_j
-            + self.coriolis_bound(q, v) @ np.abs(S_adapt)  # Σ_j f_ij |s_j| (|s_φ,j|)
-            + self.disturbance_bound(t, q_coord, v)  # d¹ + d²|q_i| + d³|q̇_i|
-            + self.delta
-        )  # eq. (21) / (24)
-        tau = Y_E @ theta_E + Y_R @ self.theta_hat_R - k * switch  # eq. (10) / (23)
+            switch = S / phi  # sat(S/φ), eq. (24), clipped in place
+            np.maximum(switch, -1.0, out=switch)
+            np.minimum(switch, 1.0, out=switch)
+            S_adapt = S - phi * switch  # S_φ, eq. (25)
+        k = np.abs(Y_R) @ self.A  # Σ_j |Y_R,ij| A_j
+        k += self.coriolis_bound(q, v) @ np.abs(S_adapt)  # Σ_j f_ij |s_j| (|s_φ,j|)
+        k += self._disturbance_term(t, q, v)  # d¹ + d²|q_i| + d³|q̇_i|
+        k += self.delta  # eq. (21) / (24)
+        tau = Y @ np.concatenate((theta_E, self.theta_hat_R))  # Y_E θ̂_E + Y_R θ̂_R
+        tau -= k * switch  # eq. (10) / (23)
         self._set_rate(Y_E, S_adapt)  # eq. (12) / (25)
         self.last_step = ControlStep(tau, e, e_dot, S, theta_E.copy(), k)
         return tau
+
+    def _disturbance_term(self, t, q, v) -> np.ndarray:
+        """``d¹ + d²|q| + d³|q̇|`` of eq. (9) (just ``d¹`` when ``d² = d³ = 0`` always)."""
+        bound = self.disturbance_bound
+        if bound.constant_d1 is not None:
+            return bound.constant_d1
+        q_coord = self.robot.coordinates(q) if self.robot.has_continuous_joints else q
+        return bound(t, q_coord, v)
 
     def to_dict(self) -> dict:
         return {

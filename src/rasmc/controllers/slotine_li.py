@@ -49,8 +49,10 @@ class SlotineLi(AdaptiveController):
         S = e_dot + self.c * e
         v_r = v_d - self.c * e
         a_r = a_d - self.c * e_dot
-        Y_E, Y_R = self.partition.evaluate(q, v, a_r, v_ref=v_r)
-        tau = Y_E @ theta_E + Y_R @ self.theta_hat_R - self.kd * S
+        Y = self.partition._evaluate_joint(q, v, a_r, v_r)
+        Y_E = Y[:, : theta_E.shape[0]]
+        tau = Y @ np.concatenate((theta_E, self.theta_hat_R))  # Y_E θ̂_E + Y_R θ̂_R
+        tau -= self.kd * S
         self._set_rate(Y_E, S)
         self.last_step = ControlStep(tau, e, e_dot, S, theta_E.copy(), np.zeros(len(S)))
         return tau
