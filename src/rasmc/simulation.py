@@ -274,8 +274,10 @@ class _Dynamics:
         return q + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
 
     def _solver(self, h: float):
-        """``x ↦ (M(q) + γ h D)⁻¹ x``: ABA at zero velocity on a copy of the model whose
-        armature carries ``γ h D`` and whose gravity is zero (no hand-written dynamics).
+        """``x ↦ (M(q) + γ h D)⁻¹ x``: ABA at zero velocity on a model copy.
+
+        The copy's armature carries ``γ h D`` and its gravity is zero (no hand-written
+        dynamics).
         """
         if h not in self._implicit:
             model = self.model.copy()
@@ -319,9 +321,10 @@ class _Dynamics:
         return self.integrate(q, h * v_new), v_new
 
     def advance(self, integrator: str, t, q, v, tau, h, depth: int):
-        """One plant step; halved (recursively, ``depth`` times at most) where a joint with
-        Coulomb friction changes the sign of its velocity, so that the jump of ``ξ sgn(v)``
-        costs an error of the order of ``h / 2^depth`` instead of ``h``.
+        """One plant step, halved where a Coulomb joint's velocity changes sign.
+
+        Halved recursively, ``depth`` times at most, so that the jump of ``ξ sgn(v)`` costs
+        an error of the order of ``h / 2^depth`` instead of ``h``.
         """
         q1, v1 = self.step(integrator, t, q, v, tau, h)
         if depth and self.has_coulomb:
