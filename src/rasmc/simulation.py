@@ -55,8 +55,12 @@ INTEGRATORS = ("auto", "rk4", "imex", "euler", "semi_implicit_euler")
 ENGINES = ("pinocchio", "mujoco")
 #: Halvings of a plant step in which a Coulomb joint's velocity changes sign ("auto").
 CROSSING_DEPTH = 8
+#: Plant steps per control period refined at a Coulomb sign change (the rest: chatter).
+CROSSING_BUDGET = 2
 #: Plant steps per control period of the implicit-damping integrator ("auto" on stiff plants).
 IMEX_SUBSTEPS = 4
+#: MuJoCo steps per control period (engine="mujoco", substeps not given).
+MUJOCO_SUBSTEPS = 10
 
 
 @dataclass(frozen=True)
@@ -222,6 +226,8 @@ class _Dynamics:
         self._zero_v = np.zeros(robot.nv)
         # The inlined RK4 (same arithmetic as accel's, with zero terms written out).
         self.lean = self.no_disturbance and not self.continuous and not self.smoothing
+        #: Steps that :meth:`advance` may still refine in this control period.
+        self.budget = CROSSING_BUDGET
 
     def coords(self, q):
         return pin.difference(self.model, self.q0, q) if self.continuous else q
@@ -320,20 +326,38 @@ class _Dynamics:
         v_new = v + h * a  # semi-implicit (symplectic) Euler
         return self.integrate(q, h * v_new), v_new
 
-    def advance(self, integrator: str, t, q, v, tau, h, depth: int):
-        """One plant step, halved where a Coulomb joint's velocity changes sign.
+    def crossed(self, v0, v1) -> bool:
+        """Whether a joint with Coulomb friction changed the sign of its velocity."""
+        return bool((self.coulomb_joints & (np.sign(v1) != np.sign(v0))).any())
 
-        Halved recursively, ``depth`` times at most, so that the jump of ``ξ sgn(v)`` costs
-        an error of the order of ``h / 2^depth`` instead of ``h``.
+    def advance(self, integrator: str, t, q, v, tau, h, depth: int):
+        """One plant step; a step across a Coulomb sign change is refined (:meth:`_locate`).
+
+        At most :attr:`budget` steps are refined per control period (the simulator resets
+        it): a joint held by friction changes sign at every step (the ``sgn`` model
+        chatters), and refining those would buy nothing but time.
         """
         q1, v1 = self.step(integrator, t, q, v, tau, h)
-        if depth and self.has_coulomb:
-            crossed = self.coulomb_joints & (np.sign(v1) != np.sign(v))
-            if crossed.any():
-                hh = 0.5 * h
-                qm, vm = self.advance(integrator, t, q, v, tau, hh, depth - 1)
-                return self.advance(integrator, t + hh, qm, vm, tau, hh, depth - 1)
+        if depth and self.has_coulomb and self.budget > 0 and self.crossed(v, v1):
+            self.budget -= 1
+            return self._locate(integrator, t, q, v, tau, h, depth)
         return q1, v1
+
+    def _locate(self, integrator: str, t, q, v, tau, h, depth: int):
+        """Integrate a step that contains a sign change by halving it ``depth`` times.
+
+        Only the half that contains the change is halved again (a chain, ``2·depth``
+        steps), so the jump of ``ξ sgn(v)`` costs an error of the order of ``h / 2^depth``
+        instead of ``h``.
+        """
+        if depth == 0:
+            return self.step(integrator, t, q, v, tau, h)
+        hh = 0.5 * h
+        qm, vm = self.step(integrator, t, q, v, tau, hh)
+        if self.crossed(v, vm):  # the change is in the first half
+            qm, vm = self._locate(integrator, t, q, v, tau, hh, depth - 1)
+            return self.step(integrator, t + hh, qm, vm, tau, hh)
+        return self._locate(integrator, t + hh, qm, vm, tau, hh, depth - 1)
 
 
 def _as_configuration(robot: Robot, x, what: str) -> np.ndarray:
@@ -450,6 +474,7 @@ def simulate(
         raise ConfigurationError(
             f"substeps must be a positive integer (or None: chosen from the plant); got {substeps}."
         )
+    given = substeps
     if crossing_depth is not None and (
         int(crossing_depth) != crossing_depth or not 0 <= crossing_depth <= 20
     ):
@@ -465,6 +490,8 @@ def simulate(
         )
     requested = integrator
     integrator, substeps, lam = plant_steps(plant, control_period, integrator, substeps)
+    if plant.engine == "mujoco":  # MuJoCo's implicitfast (first order): 10 kHz by default
+        integrator, substeps = "mujoco_implicitfast", MUJOCO_SUBSTEPS if given is None else given
     if crossing_depth is None:
         crossing_depth = CROSSING_DEPTH if requested in ("auto", "imex") else 0
     depth = int(crossing_depth) if integrator in ("rk4", "imex") else 0
@@ -668,6 +695,7 @@ def simulate(
                 d_k = None if no_disturbance else plant.disturbance(t, true0.coordinates(q), v)
                 q, v = dyn.advance(q, v, tau_app if d_k is None else tau_app + d_k, substeps)
             else:
+                dyn.budget = CROSSING_BUDGET
                 for i in range(substeps):
                     q, v = dyn.advance(integrator, t + i * h, q, v, tau_app, h, depth)
             if not (np.abs(v) <= vmax).all():  # also catches NaN (a NaN q makes v NaN)

@@ -1,0 +1,150 @@
+"""The plant's integration: accuracy contract, stiff damping, Coulomb sign changes.
+
+Contract: a run at the default settings (``integrator="auto"``, substeps chosen from the
+plant) stays within 1e-4 rad of a fine reference: RK4 with 20 steps per control period.
+Where the plant has Coulomb friction, the reference also halves (8 times) each step in
+which a velocity changes sign: fixed-step RK4 is only first-order accurate across the jump
+of ``ξ sgn(v)``, so plain RK4-20 is no reference there (on Example 1 it differs from RK4-40
+by more than the contract). The runs are 1 s long.
+
+Where the contract is not claimed: the paper's ``ξ sgn(v)`` on a *light* joint that comes to
+rest (xarm7's wrist, Panda's joint 7). Such a joint should stick; the sgn model chatters
+instead, with an amplitude set by the step, so no fixed-step run converges there (RK4 with
+20 and 40 steps differ by 2e-4 rad on Panda, 9e-4 rad on xarm7). Those cases are checked
+with the Coulomb term smoothed (``coulomb_smoothing``) or, for xarm7's stiff wrist, with
+its URDF damping alone; with the sgn term they are checked to run without divergence.
+On Example 1, a grazing of joint 1's velocity with zero at t ≈ 1.52 s (after these runs)
+makes even two fine references differ by ~9e-5 rad afterwards.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rasmc
+from rasmc.controllers import ComputedTorque
+from rasmc.exceptions import ConfigurationError, DivergenceError
+from rasmc.paper import run_example
+from rasmc.simulation import Plant, damping_rate, plant_steps, simulate
+from rasmc.trajectories import Constant, MinimumJerk, Sinusoid
+
+CONTRACT = 1e-4  # rad
+FINE = {"integrator": "rk4", "substeps": 20, "crossing_depth": 8}
+
+
+def _run(robot, plant_robot, duration=1.0, move=0.3, **kwargs):
+    q0 = robot.q_reference if robot.nq == robot.nv else robot.coordinates(robot.q_reference)
+    lo, hi = robot.coordinate_limits()
+    q1 = np.clip(q0 + move, np.where(np.isfinite(lo), lo + 0.05, -np.inf), hi - 0.05)
+    ref = MinimumJerk([q0, q1], [0.0, duration])
+    ctrl = ComputedTorque(robot, kp=100.0, kd=20.0, include_friction=False)
+    return simulate(ctrl, Plant(plant_robot), ref, duration, **kwargs)
+
+
+def _max_dq(a, b):
+    return float(np.max(np.abs(a.q - b.q)))
+
+
+@pytest.fixture(scope="module")
+def xarm7():
+    return rasmc.load_robot("xarm7")
+
+
+def test_ur5_default_within_contract_of_fine_rk4(ur5):
+    default = _run(ur5, ur5)
+    assert default.scenario["integrator"] == "rk4" and default.scenario["substeps"] == 1
+    fine = _run(ur5, ur5, **FINE)
+    assert _max_dq(default, fine) <= CONTRACT
+
+
+def _run_plant(robot, plant, duration=1.0, **kwargs):
+    lo, hi = robot.coordinate_limits()
+    ref = Sinusoid(0.5 * (lo + hi), 0.2, 1.0, np.linspace(0.0, 2.0, robot.nv))
+    ctrl = ComputedTorque(robot, kp=100.0, kd=20.0, include_friction=False)
+    return simulate(ctrl, plant, ref, duration, **kwargs)
+
+
+def test_panda_with_friction_within_contract(panda):
+    robot = panda.with_friction(damping=0.05, friction=0.4)
+    plant = Plant(robot, coulomb_smoothing=0.05)
+    default = _run_plant(panda, plant)
+    fine = _run_plant(panda, plant, **FINE)
+    err = _max_dq(default, fine)
+    assert err <= CONTRACT, err
+    # The friction is felt: the run without it differs from the reference far beyond that.
+    frictionless = _run_plant(panda, Plant(panda.with_friction(damping=0.0, friction=0.0)))
+    assert _max_dq(frictionless, fine) > 10 * err
+    # The sgn form: no contract (see the module docstring), but no divergence either.
+    assert _run_plant(panda, Plant(robot), duration=0.3).completed
+
+
+def test_xarm7_stiff_wrist_implicit_damping_within_contract(xarm7):
+    # Joint 7: d/M ~ 1.5e4 1/s, so RK4 needs h < 1.9e-4 s; "auto" takes the implicit scheme.
+    assert damping_rate(xarm7) > 1e4
+    damped = Plant(xarm7.with_friction(friction=0.0))  # the URDF damping, no Coulomb term
+    default = _run_plant(xarm7, damped)
+    assert default.scenario["integrator"] == "imex"
+    fine = _run_plant(xarm7, damped, **FINE)  # h = 5e-5 s: inside RK4's stability region
+    assert _max_dq(default, fine) <= CONTRACT
+    with pytest.raises(DivergenceError):  # the explicit method at 5 kHz is unstable
+        _run_plant(xarm7, damped, duration=0.05, integrator="rk4", substeps=5)
+    # The whole URDF (damping and sgn friction) at the default settings: no divergence.
+    full = _run_plant(xarm7, Plant(xarm7), duration=0.3)
+    assert full.completed and np.all(np.isfinite(full.q)) and np.max(np.abs(full.v)) < 10.0
+
+
+@pytest.mark.parametrize("example", [1, 2])
+def test_paper_examples_within_contract(example):
+    default = run_example(example, figures=False, duration=1.0).result
+    fine = run_example(example, figures=False, duration=1.0, **FINE).result
+    assert _max_dq(default, fine) <= CONTRACT
+    # Without the halving at sign changes, one step per period misses by more.
+    plain = run_example(example, figures=False, duration=1.0, integrator="rk4", substeps=1)
+    assert _max_dq(plain.result, fine) > _max_dq(default, fine)
+
+
+def test_imex_is_second_order(xarm7):
+    """Halving the step divides the error by ~4 (smooth damped plant, no Coulomb)."""
+    plant = Plant(xarm7.with_friction(friction=0.0))
+    fine = _run_plant(xarm7, plant, duration=0.2, integrator="rk4", substeps=40)
+    errs = [
+        _max_dq(_run_plant(xarm7, plant, duration=0.2, integrator="imex", substeps=n), fine)
+        for n in (2, 4, 8)
+    ]
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    assert all(3.0 < r < 5.5 for r in ratios), (errs, ratios)
+
+
+def test_tiago_all_joints_integrates_at_default_settings():
+    tiago = rasmc.load_robot("tiago_no_hand")
+    assert damping_rate(tiago) > 1e5  # arm_7_joint: RK4 would need h < 1.1e-5 s
+    ctrl = ComputedTorque(tiago, kp=50.0, kd=10.0, include_friction=False)
+    res = simulate(ctrl, Plant(tiago), Constant(tiago.coordinates(tiago.q_reference)), 0.2)
+    assert res.completed and np.all(np.isfinite(res.q))
+    assert res.scenario["integrator"] == "imex"
+    assert np.max(np.abs(res.v)) < 10.0  # the simulator's own limit is 50× the joint limits
+
+
+def test_damping_rate_of_a_pendulum_is_d_over_inertia():
+    m, l, izz, d = 2.0, 0.5, 0.01, 3.0
+    urdf = f"""<robot name="pendulum">
+      <link name="base"/>
+      <link name="arm"><inertial><origin xyz="{l} 0 0"/><mass value="{m}"/>
+        <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="{izz}"/></inertial></link>
+      <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
+        <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
+        <dynamics damping="{d}" friction="0"/></joint></robot>"""
+    robot = rasmc.Robot.from_urdf(urdf)
+    assert damping_rate(robot) == pytest.approx(d / (izz + m * l * l), rel=1e-12)
+    method, n, _ = plant_steps(Plant(robot), 1e-3)
+    assert (method, n) == ("rk4", 1)
+
+
+def test_bad_integration_settings_are_refused(ur5):
+    with pytest.raises(ConfigurationError, match="crossing_depth"):
+        _run(ur5, ur5, duration=0.01, crossing_depth=-1)
+    with pytest.raises(ConfigurationError, match="integrator"):
+        _run(ur5, ur5, duration=0.01, integrator="rk45")
+    with pytest.raises(ConfigurationError, match="engine"):
+        Plant(ur5, engine="bullet")
