@@ -127,16 +127,16 @@ def test_tiago_all_joints_integrates_at_default_settings():
 
 
 def test_damping_rate_of_a_pendulum_is_d_over_inertia():
-    m, l, izz, d = 2.0, 0.5, 0.01, 3.0
+    m, arm, izz, d = 2.0, 0.5, 0.01, 3.0
     urdf = f"""<robot name="pendulum">
       <link name="base"/>
-      <link name="arm"><inertial><origin xyz="{l} 0 0"/><mass value="{m}"/>
+      <link name="arm"><inertial><origin xyz="{arm} 0 0"/><mass value="{m}"/>
         <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="{izz}"/></inertial></link>
       <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
         <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
         <dynamics damping="{d}" friction="0"/></joint></robot>"""
     robot = rasmc.Robot.from_urdf(urdf)
-    assert damping_rate(robot) == pytest.approx(d / (izz + m * l * l), rel=1e-12)
+    assert damping_rate(robot) == pytest.approx(d / (izz + m * arm * arm), rel=1e-12)
     method, n, _ = plant_steps(Plant(robot), 1e-3)
     assert (method, n) == ("rk4", 1)
 

@@ -131,7 +131,7 @@ def test_scenario_is_frozen_and_read_only():
 def test_defaults_are_filled_in():
     sc = load_scenario(BASE)
     assert sc.controller["c"] == 3.0 and sc.controller["form"] == "boundary_layer"
-    assert sc.simulation["control_period"] == 1e-3 and sc.simulation["integrator"] == "rk4"
+    assert sc.simulation["control_period"] == 1e-3 and sc.simulation["integrator"] == "auto"
     assert sc.plant["saturate"] is True and sc.plant["disturbance"] == ()
 
 

@@ -85,8 +85,8 @@ a number, broadcast to every joint, or a list of ``nv`` numbers)::
     [simulation]
     duration = 6.0                 # [s]
     control_period = 0.001         # [s]
-    substeps = 10                  # plant steps per control period
-    integrator = "rk4"             # rk4 | euler | semi_implicit_euler
+    substeps = "auto"              # plant steps per control period, or "auto" (from the plant)
+    integrator = "auto"            # auto | rk4 | imex | euler | semi_implicit_euler
     q0 = [1.0, -1.0]               # joint coordinates [rad]; or q0_deg = [60, -60]
     v0 = [0.0, 0.0]                # [rad/s]; default: the reference at t = 0
     max_velocity = 100.0           # [rad/s]: faster means divergence
@@ -268,8 +268,8 @@ _DEFAULTS: dict[str, dict[str, Any]] = {
     "simulation": {
         "duration": 6.0,
         "control_period": 1e-3,
-        "substeps": 10,
-        "integrator": "rk4",
+        "substeps": "auto",
+        "integrator": "auto",
     },
     "outputs": {"figures": True, "compare_label": "compare"},
 }
@@ -764,8 +764,9 @@ def _check_simulation(d: Any) -> dict:
         out["control_period"] = _number(
             "simulation.control_period", d["control_period"], "positive"
         )
-    if "substeps" in d:
-        out["substeps"] = _integer("simulation.substeps", d["substeps"], 1)
+    if "substeps" in d:  # "auto": chosen from the plant by rasmc.simulation.plant_steps
+        sub = d["substeps"]
+        out["substeps"] = "auto" if sub == "auto" else _integer("simulation.substeps", sub, 1)
     if "integrator" in d:
         out["integrator"] = _string("simulation.integrator", d["integrator"], INTEGRATORS)
     if d.get("q0") is not None and d.get("q0_deg") is not None:
@@ -1573,7 +1574,7 @@ class _Builder:
         out: dict[str, Any] = {
             "duration": s["duration"],
             "control_period": s["control_period"],
-            "substeps": s["substeps"],
+            "substeps": None if s["substeps"] == "auto" else s["substeps"],
             "integrator": s["integrator"],
         }
         nv = robot.nv
