@@ -6,22 +6,70 @@ The main names are re-exported here; each lives in its own module:
 :mod:`rasmc.trajectories`, :mod:`rasmc.disturbances`, :mod:`rasmc.paper`.
 """
 
-from rasmc.controllers import ComputedTorque, Controller, RobustAdaptiveSMC
-from rasmc.exceptions import RasmcError
-from rasmc.parameters import (
-    Parameterization,
-    Partition,
-    base_parameters,
-    full_parameters,
-    linear_parameters,
-    paper_two_link_parameters,
-)
-from rasmc.regressor import Regressor
-from rasmc.results import SimulationResult, load_result
-from rasmc.robot import Robot, example_robot_names
-from rasmc.robots import load_robot, project_robot_names, robot_path
-from rasmc.scenario import load_scenario, run_scenario
-from rasmc.simulation import Plant, PlantEvent, simulate
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+# The names below are imported on first use (PEP 562), so that ``import rasmc`` (and
+# ``rasmc --help``) does not load Pinocchio, NumPy or matplotlib.
+_LAZY = {
+    "ComputedTorque": "rasmc.controllers",
+    "Controller": "rasmc.controllers",
+    "RobustAdaptiveSMC": "rasmc.controllers",
+    "RasmcError": "rasmc.exceptions",
+    "Parameterization": "rasmc.parameters",
+    "Partition": "rasmc.parameters",
+    "base_parameters": "rasmc.parameters",
+    "full_parameters": "rasmc.parameters",
+    "linear_parameters": "rasmc.parameters",
+    "paper_two_link_parameters": "rasmc.parameters",
+    "Regressor": "rasmc.regressor",
+    "SimulationResult": "rasmc.results",
+    "load_result": "rasmc.results",
+    "Robot": "rasmc.robot",
+    "example_robot_names": "rasmc.robot",
+    "load_robot": "rasmc.robots",
+    "project_robot_names": "rasmc.robots",
+    "robot_path": "rasmc.robots",
+    "load_scenario": "rasmc.scenario",
+    "run_scenario": "rasmc.scenario",
+    "Plant": "rasmc.simulation",
+    "PlantEvent": "rasmc.simulation",
+    "simulate": "rasmc.simulation",
+}
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from rasmc.controllers import ComputedTorque, Controller, RobustAdaptiveSMC
+    from rasmc.exceptions import RasmcError
+    from rasmc.parameters import (
+        Parameterization,
+        Partition,
+        base_parameters,
+        full_parameters,
+        linear_parameters,
+        paper_two_link_parameters,
+    )
+    from rasmc.regressor import Regressor
+    from rasmc.results import SimulationResult, load_result
+    from rasmc.robot import Robot, example_robot_names
+    from rasmc.robots import load_robot, project_robot_names, robot_path
+    from rasmc.scenario import load_scenario, run_scenario
+    from rasmc.simulation import Plant, PlantEvent, simulate
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'rasmc' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __version__ = "0.1.0"
 

@@ -393,11 +393,19 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _cmd_presets(args: argparse.Namespace) -> int:
-    from rasmc.scenario import list_presets, load_scenario
+    # The descriptions straight from the TOML files (no NumPy or Pinocchio to import).
+    from importlib import resources
 
-    for name in list_presets():
-        sc = load_scenario(name)
-        print(f"  {name:<28} {sc.description}")
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python < 3.11
+        import tomli as tomllib
+
+    folder = resources.files("rasmc").joinpath("presets")
+    for path in sorted(folder.iterdir(), key=lambda p: p.name):
+        if path.name.endswith(".toml"):
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+            print(f"  {path.name[:-5]:<28} {data.get('description', '')}")
     return EXIT_OK
 
 

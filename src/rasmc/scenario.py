@@ -753,7 +753,7 @@ def _check_partition(d: Any) -> dict:
 
 
 def _check_simulation(d: Any) -> dict:
-    from rasmc.simulation import INTEGRATORS
+    from rasmc._names import INTEGRATORS
 
     d = _table("simulation", d)
     _check_keys("simulation", d, _SIMULATION_KEYS)

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from rasmc._names import ENGINES, INTEGRATORS
 from rasmc.controllers.base import Controller
 from rasmc.disturbances import Disturbance, ZeroDisturbance
 from rasmc.exceptions import (
@@ -50,9 +51,6 @@ __all__ = [
     "simulate",
 ]
 
-INTEGRATORS = ("auto", "rk4", "imex", "euler", "semi_implicit_euler")
-#: Plant engines: Pinocchio's ABA integrated here, or MuJoCo stepping the same robot.
-ENGINES = ("pinocchio", "mujoco")
 #: Halvings of a plant step in which a Coulomb joint's velocity changes sign ("auto").
 CROSSING_DEPTH = 8
 #: Plant steps per control period refined at a Coulomb sign change (the rest: chatter).
