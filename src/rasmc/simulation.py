@@ -55,6 +55,8 @@ __all__ = [
 CROSSING_DEPTH = 8
 #: Plant steps per control period refined at a Coulomb sign change (the rest: chatter).
 CROSSING_BUDGET = 2
+#: A joint whose velocity changed sign less than this ago [s] is chattering: not refined.
+CHATTER_WINDOW = 0.01
 #: Plant steps per control period of the implicit-damping integrator ("auto" on stiff plants).
 IMEX_SUBSTEPS = 4
 #: MuJoCo steps per control period (engine="mujoco", substeps not given).
@@ -226,6 +228,7 @@ class _Dynamics:
         self.lean = self.no_disturbance and not self.continuous and not self.smoothing
         #: Steps that :meth:`advance` may still refine in this control period.
         self.budget = CROSSING_BUDGET
+        self.last_crossing = np.full(robot.nv, -np.inf)  # time of each joint's last change
 
     def coords(self, q):
         return pin.difference(self.model, self.q0, q) if self.continuous else q
@@ -331,14 +334,21 @@ class _Dynamics:
     def advance(self, integrator: str, t, q, v, tau, h, depth: int):
         """One plant step; a step across a Coulomb sign change is refined (:meth:`_locate`).
 
-        At most :attr:`budget` steps are refined per control period (the simulator resets
-        it): a joint held by friction changes sign at every step (the ``sgn`` model
-        chatters), and refining those would buy nothing but time.
+        A joint held by friction changes sign at every step (the ``sgn`` model chatters):
+        a sign change less than :data:`CHATTER_WINDOW` after another one of the same joint
+        is not refined, and at most :attr:`budget` steps are refined per control period
+        (the simulator resets it).
         """
         q1, v1 = self.step(integrator, t, q, v, tau, h)
-        if depth and self.has_coulomb and self.budget > 0 and self.crossed(v, v1):
-            self.budget -= 1
-            return self._locate(integrator, t, q, v, tau, h, depth)
+        if depth and self.has_coulomb:
+            crossing = self.coulomb_joints & (np.sign(v1) != np.sign(v))
+            # A joint that changed sign less than CHATTER_WINDOW ago is chattering (held by
+            # friction, or switched by the controller), not crossing: not refined.
+            fresh = crossing & (t - self.last_crossing > CHATTER_WINDOW)
+            self.last_crossing[crossing] = t
+            if self.budget > 0 and fresh.any():
+                self.budget -= 1
+                return self._locate(integrator, t, q, v, tau, h, depth)
         return q1, v1
 
     def _locate(self, integrator: str, t, q, v, tau, h, depth: int):
