@@ -3,7 +3,9 @@
 The main names are re-exported here; each lives in its own module:
 :mod:`rasmc.robot`, :mod:`rasmc.regressor`, :mod:`rasmc.parameters`,
 :mod:`rasmc.controllers`, :mod:`rasmc.simulation`, :mod:`rasmc.results`,
-:mod:`rasmc.trajectories`, :mod:`rasmc.disturbances`, :mod:`rasmc.paper`.
+:mod:`rasmc.trajectories`, :mod:`rasmc.payload`, :mod:`rasmc.disturbances`,
+:mod:`rasmc.paper`; :mod:`rasmc.viz` (3D views) and :mod:`rasmc.plots` are imported on their
+own (``from rasmc import viz``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ _LAZY = {
     "full_parameters": "rasmc.parameters",
     "linear_parameters": "rasmc.parameters",
     "paper_two_link_parameters": "rasmc.parameters",
+    "Payload": "rasmc.payload",
+    "attach_payload": "rasmc.payload",
     "Regressor": "rasmc.regressor",
     "SimulationResult": "rasmc.results",
     "load_result": "rasmc.results",
@@ -37,6 +41,13 @@ _LAZY = {
     "Plant": "rasmc.simulation",
     "PlantEvent": "rasmc.simulation",
     "simulate": "rasmc.simulation",
+    "Constant": "rasmc.trajectories",
+    "FourierSeries": "rasmc.trajectories",
+    "MinimumJerk": "rasmc.trajectories",
+    "Quintic": "rasmc.trajectories",
+    "Reference": "rasmc.trajectories",
+    "Sinusoid": "rasmc.trajectories",
+    "check_limits": "rasmc.trajectories",
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
@@ -50,12 +61,22 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
         linear_parameters,
         paper_two_link_parameters,
     )
+    from rasmc.payload import Payload, attach_payload
     from rasmc.regressor import Regressor
     from rasmc.results import SimulationResult, load_result
     from rasmc.robot import Robot, example_robot_names
     from rasmc.robots import load_robot, project_robot_names, robot_path
     from rasmc.scenario import load_scenario, run_scenario
     from rasmc.simulation import Plant, PlantEvent, simulate
+    from rasmc.trajectories import (
+        Constant,
+        FourierSeries,
+        MinimumJerk,
+        Quintic,
+        Reference,
+        Sinusoid,
+        check_limits,
+    )
 
 
 def __getattr__(name: str) -> Any:
@@ -75,7 +96,16 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ComputedTorque",
+    "Constant",
     "Controller",
+    "FourierSeries",
+    "MinimumJerk",
+    "Payload",
+    "Quintic",
+    "Reference",
+    "Sinusoid",
+    "attach_payload",
+    "check_limits",
     "Parameterization",
     "Partition",
     "Plant",
