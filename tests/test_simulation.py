@@ -123,6 +123,7 @@ def test_rk4_matches_fine_reference_on_continuous_joints():
             v0=[0, 0],
             control_period=0.05,
             substeps=sub,
+            integrator="rk4",  # the order of RK4 itself ("auto" may pick the implicit scheme)
         )
         return robot.coordinates(r.q[-1])
 

@@ -57,6 +57,9 @@ CROSSING_DEPTH = 8
 CROSSING_BUDGET = 2
 #: A joint whose velocity changed sign less than this ago [s] is chattering: not refined.
 CHATTER_WINDOW = 0.01
+#: While a joint chatters, the plant step is divided by this ("auto"): the sgn model's
+#: chatter (velocity amplitude ~ h ξ / M) shrinks with the step.
+CHATTER_REFINEMENT = 10
 #: Plant steps per control period of the implicit-damping integrator ("auto" on stiff plants).
 IMEX_SUBSTEPS = 4
 #: MuJoCo steps per control period (engine="mujoco", substeps not given).
@@ -327,9 +330,23 @@ class _Dynamics:
         v_new = v + h * a  # semi-implicit (symplectic) Euler
         return self.integrate(q, h * v_new), v_new
 
+    def crossings(self, v0, v1) -> np.ndarray:
+        """Joints with Coulomb friction whose velocity may have changed sign in a step.
+
+        Either the sign differs at the ends, or the velocity came closer to zero than its
+        change over the step (it may have touched zero and come back: a grazing).
+        """
+        a0, a1 = np.abs(v0), np.abs(v1)
+        maybe = (np.sign(v1) != np.sign(v0)) | (np.minimum(a0, a1) < np.abs(v1 - v0))
+        return self.coulomb_joints & maybe
+
+    def chattering(self, t: float) -> bool:
+        """Whether a Coulomb joint's velocity changed sign less than CHATTER_WINDOW ago."""
+        return self.has_coulomb and bool(np.any(t - self.last_crossing < CHATTER_WINDOW))
+
     def crossed(self, v0, v1) -> bool:
-        """Whether a joint with Coulomb friction changed the sign of its velocity."""
-        return bool((self.coulomb_joints & (np.sign(v1) != np.sign(v0))).any())
+        """Whether a joint with Coulomb friction may have changed sign (:meth:`crossings`)."""
+        return bool(self.crossings(v0, v1).any())
 
     def advance(self, integrator: str, t, q, v, tau, h, depth: int):
         """One plant step; a step across a Coulomb sign change is refined (:meth:`_locate`).
@@ -341,7 +358,7 @@ class _Dynamics:
         """
         q1, v1 = self.step(integrator, t, q, v, tau, h)
         if depth and self.has_coulomb:
-            crossing = self.coulomb_joints & (np.sign(v1) != np.sign(v))
+            crossing = self.crossings(v, v1)
             # A joint that changed sign less than CHATTER_WINDOW ago is chattering (held by
             # friction, or switched by the controller), not crossing: not refined.
             fresh = crossing & (t - self.last_crossing > CHATTER_WINDOW)
@@ -704,8 +721,13 @@ def simulate(
                 q, v = dyn.advance(q, v, tau_app if d_k is None else tau_app + d_k, substeps)
             else:
                 dyn.budget = CROSSING_BUDGET
-                for i in range(substeps):
-                    q, v = dyn.advance(integrator, t + i * h, q, v, tau_app, h, depth)
+                if depth and dyn.chattering(t):  # a joint held by sgn friction: finer steps
+                    n_k = substeps * CHATTER_REFINEMENT
+                    h_k = control_period / n_k
+                else:
+                    n_k, h_k = substeps, h
+                for i in range(n_k):
+                    q, v = dyn.advance(integrator, t + i * h_k, q, v, tau_app, h_k, depth)
             if not (np.abs(v) <= vmax).all():  # also catches NaN (a NaN q makes v NaN)
                 bad = int(np.argmax(np.abs(v) / vmax)) if np.all(np.isfinite(v)) else 0
                 partial = build(k + 1, False, "diverged")
