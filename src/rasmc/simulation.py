@@ -721,7 +721,9 @@ def simulate(
                 q, v = dyn.advance(q, v, tau_app if d_k is None else tau_app + d_k, substeps)
             else:
                 dyn.budget = CROSSING_BUDGET
-                if depth and dyn.chattering(t):  # a joint held by sgn friction: finer steps
+                # A joint held by sgn friction: finer steps shrink its chatter (~h ξ/M). Not
+                # on the implicit scheme: where damping is stiff, the chatter is ~ξ/d whatever h.
+                if depth and integrator == "rk4" and dyn.chattering(t):
                     n_k = substeps * CHATTER_REFINEMENT
                     h_k = control_period / n_k
                 else:
