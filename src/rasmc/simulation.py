@@ -35,7 +35,7 @@ from rasmc.exceptions import (
     ShapeError,
     SimulationInterrupted,
 )
-from rasmc.results import SimulationResult
+from rasmc.results import SimulationResult, check_output_folder
 from rasmc.robot import Robot
 from rasmc.trajectories import Reference, check_limits
 
@@ -507,6 +507,8 @@ def simulate(
             f"crossing_depth must be an integer in 0..20 (halvings of a plant step); "
             f"got {crossing_depth}."
         )
+    if save_to is not None:  # before the run, not after it (rasmc.results)
+        check_output_folder(save_to)
     nominal, true0 = controller.robot, plant.robot
     if nominal.nq != true0.nq or nominal.nv != true0.nv:
         raise ShapeError(
