@@ -131,7 +131,7 @@ def test_damping_rate_of_a_pendulum_is_d_over_inertia():
     urdf = f"""<robot name="pendulum">
       <link name="base"/>
       <link name="arm"><inertial><origin xyz="{arm} 0 0"/><mass value="{m}"/>
-        <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="{izz}"/></inertial></link>
+        <inertia ixx="0.006" ixy="0" ixz="0" iyy="0.006" iyz="0" izz="{izz}"/></inertial></link>
       <joint name="j" type="revolute"><parent link="base"/><child link="arm"/>
         <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
         <dynamics damping="{d}" friction="0"/></joint></robot>"""
