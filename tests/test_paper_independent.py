@@ -40,5 +40,22 @@ def test_first_half_second_matches_the_independent_implementation(example):
     """The same comparison over 0.4 s (fast: the mutation-testing subset runs it)."""
     from rasmc.paper import run_example
 
-    ours = run_example(example, figures=False, duration=0.4).result
-    assert_matches_independent(ours, independent_run(example, 0.4))
+    ours = run_example(example, figures=False, duration=0.4, integrator="rk4", substeps=10)
+    assert_matches_independent(ours.result, independent_run(example, 0.4))
+
+
+@pytest.mark.parametrize("example", [1, 2])
+def test_default_integration_stays_within_the_contract_of_the_independent_run(example):
+    """The default plant integration ("auto": RK4 one step a period, Coulomb sign changes
+    halved, 10x finer steps while a joint chatters) against the hand-written RK4 at 10 steps
+    a period over the whole 6 s: measured 1.6e-5 rad (Example 1) and 1.2e-5 rad (Example 2),
+    inside the simulator's 1e-4 rad accuracy contract; the tail precision moves by ~2e-6."""
+    from rasmc.paper import run_example
+
+    ours = run_example(example, figures=False).result
+    assert ours.scenario["integrator"] == "rk4" and ours.scenario["substeps"] == 1
+    ref = independent_run(example)
+    assert np.max(np.abs(ours.q - ref["q"])) < 1e-4
+    tail = ref["t"] >= 5.0
+    precision = np.max(np.abs(ours.q[tail]), axis=0)
+    assert np.allclose(precision, np.max(np.abs(ref["q"][tail]), axis=0), atol=1e-5)

@@ -40,6 +40,10 @@ from rasmc.trajectories import Constant, Sinusoid
 
 Q0 = np.deg2rad([60.0, -60.0])
 
+# The fixed-step scheme the hand-written replays (claims.rk4_hold) reproduce step by step;
+# the default integrator ("auto") is checked in test_integration_accuracy.py.
+FIXED_RK4 = {"integrator": "rk4", "substeps": 10}
+
 
 @pytest.fixture(scope="module")
 def short_run():
@@ -205,7 +209,9 @@ def saturating_run(saturate: bool = True):
     weak = rasmc.load_robot("two_link").copy()
     weak.model.effortLimit = np.array([5.0, 5.0])
     plant = Plant(weak, saturate=saturate)
-    return simulate(paper_controller(1), plant, Constant([0, 0]), 0.5, q0=Q0, v0=[0, 0])
+    return simulate(
+        paper_controller(1), plant, Constant([0, 0]), 0.5, q0=Q0, v0=[0, 0], **FIXED_RK4
+    )
 
 
 def test_saturation_is_applied_and_recorded():
@@ -239,7 +245,7 @@ def test_position_dependent_disturbance_acts_on_the_plant():
     """The plant feels d(t, q, v) at each RK4 stage: replayed with the analytic model plus
     −K q, every logged step lands on the next."""
     plant = Plant(rasmc.load_robot("two_link"), disturbance=_Spring())
-    res = simulate(paper_controller(1), plant, Constant([0, 0]), 0.3, q0=Q0, v0=[0, 0])
+    res = simulate(paper_controller(1), plant, Constant([0, 0]), 0.3, q0=Q0, v0=[0, 0], **FIXED_RK4)
     np.testing.assert_allclose(res.disturbance, -2.0 * res.q, atol=1e-15)
 
     def accel(t, q, v, tau):
@@ -276,7 +282,7 @@ def test_coulomb_smoothing_is_tanh_in_the_plant():
     """``Plant(coulomb_smoothing=ε)``: the plant's Coulomb torque is ξ tanh(q̇/ε)."""
     eps = 0.05
     plant = Plant(rasmc.load_robot("two_link"), coulomb_smoothing=eps)
-    res = simulate(paper_controller(1), plant, Constant([0, 0]), 0.3, q0=Q0, v0=[0, 0])
+    res = simulate(paper_controller(1), plant, Constant([0, 0]), 0.3, q0=Q0, v0=[0, 0], **FIXED_RK4)
 
     def accel(t, q, v, tau):
         friction = VISCOUS * v + COULOMB * np.tanh(v / eps)
