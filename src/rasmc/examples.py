@@ -254,6 +254,7 @@ def run_comparison(
             duration,
             control_period=control_period,
             substeps=substeps,
+            integrator="rk4",  # the fixed scheme these examples were tuned and measured with
             progress=cb,
             scenario={"example": name},
         )
