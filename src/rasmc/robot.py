@@ -47,9 +47,15 @@ from rasmc.urdf_checks import (
     urdfdom_diagnosis,
 )
 
-__all__ = ["Robot", "example_robot_names"]
+__all__ = ["GripperLockedNotice", "Robot", "example_robot_names", "gripper_joints"]
+
+
+class GripperLockedNotice(UserWarning):
+    """Notice that gripper joints were locked by default (filter it to silence it)."""
+
 
 _FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
+_GRIPPER_WORDS = ("finger", "gripper", "knuckle", "jaw")
 
 
 def example_robot_names() -> list[str]:
@@ -70,6 +76,7 @@ class _Source:
     package_dirs: tuple[str, ...]
     locked_joints: tuple[str, ...] = ()
     fix_base: bool = False
+    lock_grippers: bool = True
 
 
 class Robot:
@@ -120,6 +127,8 @@ class Robot:
             base = model.names[j]
             self.dof_names += [base] if nvj == 1 else [f"{base}[{k}]" for k in range(nvj)]
         self.link_names: list[str] = [self.body_name(j) for j in self._joint_ids]
+        #: Joints of the URDF locked when loading (given, or grippers locked by default).
+        self.locked_joint_names: list[str] = []
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -135,6 +144,7 @@ class Robot:
         check_inertials: bool = True,
         allow_paths: Sequence[str | os.PathLike] = (),
         max_dof: int | None = DEFAULT_MAX_DOF,
+        lock_grippers: bool = True,
     ) -> Robot:
         """Load a robot from a URDF file path or a URDF XML string.
 
@@ -153,6 +163,9 @@ class Robot:
             allow_paths: Folders, besides the URDF's folder and the package roots of its
                 ``package://`` URIs, from which mesh files may be read.
             max_dof: Refuse a model with more degrees of freedom (``None``: no bound).
+            lock_grippers: Lock the gripper and finger joints (:func:`gripper_joints`) at
+                the reference posture, with a one-line :class:`GripperLockedNotice`.
+                ``False`` keeps them.
 
         Raises:
             URDFNotFoundError: ``source`` is a path that does not exist.
@@ -212,6 +225,7 @@ class Robot:
             package_dirs,
             tuple(locked_joints),
             fix_base,
+            lock_grippers,
         )
         return cls._finish(
             model,
@@ -233,11 +247,13 @@ class Robot:
         locked_joints: Sequence[str] = (),
         q_locked: np.ndarray | None = None,
         fix_base: bool = False,
+        lock_grippers: bool = True,
     ) -> Robot:
         """Load a robot shipped by ``example-robot-data`` (e.g. ``"ur5"``, ``"panda"``).
 
         The package's loader is used as is, so SRDF data (reference posture, rotor inertia
-        and gear ratio folded into the armature) is kept.
+        and gear ratio folded into the armature) is kept. Gripper and finger joints are
+        locked unless ``lock_grippers=False`` (see :meth:`from_urdf`).
 
         Raises:
             UnknownRobotError: ``name`` is not one of :func:`example_robot_names`; the
@@ -269,6 +285,7 @@ class Robot:
             package_dirs,
             tuple(locked_joints),
             fix_base,
+            lock_grippers,
         )
         return cls._finish(
             wrapper.model,
@@ -301,6 +318,18 @@ class Robot:
             if not fix_base:
                 _check_fixed_base(model, name)
             lock_ids.append(1)
+        locked_joints = list(locked_joints)
+        extra: list[str] = []
+        if source is not None and source.lock_grippers:
+            extra = [j for j in gripper_joints(model) if j not in locked_joints]
+            if extra:
+                warnings.warn(
+                    f"rasmc: {name!r}: locked the gripper joints {extra} at the reference "
+                    "posture (lock_grippers=False keeps them).",
+                    GripperLockedNotice,
+                    stacklevel=4,
+                )
+                locked_joints += extra
         for jn in locked_joints:
             if not model.existJointName(jn):
                 movable = [model.names[j] for j in range(1, model.njoints)]
@@ -319,6 +348,26 @@ class Robot:
             try:
                 reduced = pin.buildReducedModel(model, geoms, sorted(set(lock_ids)), q0)
             except Exception as exc:  # Pinocchio refuses some models (e.g. duplicate names)
+                if extra:  # the default gripper lock is what failed: keep the grippers
+                    import dataclasses
+
+                    warnings.warn(
+                        f"rasmc: {name!r}: could not lock the gripper joints {extra} "
+                        f"({type(exc).__name__}: {exc}); they stay free.",
+                        GripperLockedNotice,
+                        stacklevel=4,
+                    )
+                    return cls._finish(
+                        model,
+                        visual_model,
+                        collision_model,
+                        name=name,
+                        source=dataclasses.replace(source, lock_grippers=False),
+                        q_reference=q_reference,
+                        locked_joints=[j for j in locked_joints if j not in extra],
+                        q_locked=q_locked,
+                        fix_base=fix_base,
+                    )
                 fixed = None
                 if lock_ids[:1] == [1] and _floating_root(model) is not None and source.urdf_xml:
                     # Fall back to the URDF without its free-flyer (base at the world origin),
@@ -358,7 +407,7 @@ class Robot:
                 visual_model = reduced_geoms.pop(0)
             if collision_model is not None:
                 collision_model = reduced_geoms.pop(0)
-        return cls(
+        robot = cls(
             model,
             visual_model,
             collision_model,
@@ -366,6 +415,8 @@ class Robot:
             source=source,
             q_reference=q_reference,
         )
+        robot.locked_joint_names = list(locked_joints)
+        return robot
 
     # ------------------------------------------------------------------- properties
     @property
@@ -562,10 +613,33 @@ class Robot:
         return self.model.getFrameId(name)
 
     def end_effector_frame(self) -> str:
-        """A sensible default tool frame: the last frame attached to the deepest joint."""
+        """A sensible default tool frame: the last frame attached to the deepest joint.
+
+        Frames of a gripper (names with ``finger`` or ``gripper``) are passed over when the
+        deepest joint carries another frame, so that e.g. Kinova's tool is its
+        ``..._end_effector`` and not a finger tip.
+        """
         deepest = max(self._joint_ids, key=lambda j: (len(self.model.supports[j]), j))
         names = [f.name for f in self.model.frames if f.parentJoint == deepest]
+        arm = [n for n in names if not _is_gripper_name(n)]
+        names = arm or names
         return names[-1] if names else self.model.frames[-1].name
+
+    @property
+    def reference_coordinates(self) -> np.ndarray:
+        """The reference posture in joint coordinates, shape ``(nv,)`` (add offsets to it)."""
+        return self.coordinates(self.q_reference)
+
+    def mid_range(self) -> np.ndarray:
+        """A posture that exists on every robot, in joint coordinates, shape ``(nv,)``.
+
+        The middle of each joint's position range; the reference posture for a joint
+        without limits (e.g. a continuous joint).
+        """
+        lo, hi = self.coordinate_limits()
+        ref = self.reference_coordinates
+        limited = np.isfinite(lo) & np.isfinite(hi)
+        return np.where(limited, 0.5 * (np.where(limited, lo, 0) + np.where(limited, hi, 0)), ref)
 
     def spec(self) -> dict:
         """A JSON-serialisable description from which :func:`rasmc.load_robot` rebuilds it.
@@ -581,6 +655,8 @@ class Robot:
             "locked_joints": list(src.locked_joints),
             "fix_base": src.fix_base,
         }
+        if not src.lock_grippers:
+            out["lock_grippers"] = False
         if src.kind == "file":
             out["robot"] = _portable_path(src.urdf_path)
         elif src.kind == "xml":
@@ -606,6 +682,31 @@ class Robot:
         if x.shape != (n,):
             raise ShapeError(f"{what} has shape {x.shape}; {self.name!r} needs shape ({n},).")
         return x
+
+
+def _is_gripper_name(name: str) -> bool:
+    low = name.lower()
+    return any(w in low for w in _GRIPPER_WORDS)
+
+
+def gripper_joints(model: pin.Model) -> list[str]:
+    """Movable joints of a gripper: named like one, or carried by the arm's last joint.
+
+    The arm's chain runs from the root to the deepest joint whose name is not a gripper's
+    (``finger``, ``gripper``, ``knuckle``, ``jaw``). A gripper joint is named like one, or
+    sits beyond that chain's last joint (a hand's joints). Other branches (a head, a
+    second arm, wheels) are not grippers and stay free.
+    """
+    movable = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
+    arm = [j for j in movable if not _is_gripper_name(model.names[j])]
+    if not arm:
+        return []
+    deepest = max(arm, key=lambda j: (len(model.supports[j]), j))
+    return [
+        model.names[j]
+        for j in movable
+        if _is_gripper_name(model.names[j]) or (j != deepest and deepest in model.supports[j])
+    ]
 
 
 def _read_urdf(source) -> tuple[str, str | None]:

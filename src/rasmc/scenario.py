@@ -46,13 +46,16 @@ a number, broadcast to every joint, or a list of ``nv`` numbers)::
     omega = 0.25
 
     [reference]                    # kind: constant | quintic | minimum_jerk | sinusoid |
+    posture = "mid_range"          # or "reference": q, q0/q1, waypoints are offsets from it
     kind = "constant"              # fourier_series (keys as rasmc.trajectories) | exciting
     q = [0.0, 0.0]                 # (FourierSeries.exciting's keys); constant without q
                                    # holds the robot's reference posture
 
-    [controller]
-    type = "rasmc"                 # rasmc | computed_torque
+    [controller]                   # no c, gamma, delta, phi: all designed from the model
+    type = "rasmc"                 # rasmc | computed_torque  (rasmc.design.design)
     form = "boundary_layer"        # boundary_layer (needs phi) | sign (no phi)
+    precision = 0.01               # designed gains: target |e_i| [rad]
+    check_gains = false            # given gains: true refuses those beyond the sampled limits
     c = 3.0                        # C_s > 0 [1/s]
     gamma = 0.05                   # Γ: number, list of L, or an L×L SPD matrix
     delta = 2.0                    # δ > 0 [N·m]
@@ -187,6 +190,8 @@ _RASMC_KEYS = (
     "adapt",
     "coriolis_bound",
     "disturbance_bound",
+    "precision",
+    "check_gains",
 )
 _CT_KEYS = ("type", "kp", "kd", "include_friction", "model", "theta_hat_E0")
 _CORIOLIS_KEYS = {"nominal": ("margin", "floor"), "paper_two_link": ("eta_bar",), "zero": ()}
@@ -223,6 +228,10 @@ _SIMULATION_KEYS = (
     "v0",
     "max_velocity",
 )
+# [reference] posture = "mid_range" | "reference": positions are offsets from that posture
+# (joint coordinates, so it exists on every robot; a number is added to every joint).
+_POSTURES = ("mid_range", "reference")
+_POSTURE_KINDS = {"constant": ("q",), "quintic": ("q0", "q1"), "minimum_jerk": ("waypoints",)}
 _OUTPUT_KEYS = ("figures", "metrics_window", "compare_label", "compare_max_abs_error")
 _EXCITING_KEYS = (
     "lower",
@@ -548,7 +557,13 @@ def _check_reference(d: Any) -> dict:
     d = _table("reference", d)
     kind = _string("reference.kind", _require("reference", d, "kind"), _reference_kinds())
     required, optional = _reference_keys(kind)
-    _check_keys("reference", d, ("kind", *required, *optional), f"a reference of kind {kind!r}")
+    posture_keys = ("posture",) if kind in _POSTURE_KINDS else ()
+    _check_keys(
+        "reference",
+        d,
+        ("kind", *required, *optional, *posture_keys),
+        f"a reference of kind {kind!r}",
+    )
     for key in required:
         _require("reference", d, key)
     out: dict[str, Any] = {"kind": kind}
@@ -556,7 +571,9 @@ def _check_reference(d: Any) -> dict:
         if key == "kind":
             continue
         p = f"reference.{key}"
-        if key in ("harmonics", "samples"):
+        if key == "posture":
+            out[key] = _string(p, value, _POSTURES)
+        elif key in ("harmonics", "samples"):
             out[key] = _integer(p, value, 1)
         elif key == "seed":
             out[key] = _integer(p, value, 0)
@@ -609,12 +626,26 @@ def _check_controller(d: Any) -> dict:
         return out
     form = _string("controller.form", d.get("form", "boundary_layer"), ("boundary_layer", "sign"))
     out["form"] = form
+    designed = form == "boundary_layer" and not any(k in d for k in ("c", "gamma", "delta", "phi"))
+    if "precision" in d:
+        out["precision"] = _number("controller.precision", d["precision"], "positive")
+    if "check_gains" in d:
+        out["check_gains"] = _boolean("controller.check_gains", d["check_gains"])
+    if designed:
+        out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
+        if "adapt" in d:
+            out["adapt"] = _boolean("controller.adapt", d["adapt"])
+        for key in ("c", "gamma", "delta"):
+            out.pop(key, None)
+        d = {k: v for k, v in d.items() if k not in ("theta_hat_E0", "adapt")}
     for key in ("c", "delta"):
         if key in d:
             out[key] = _vector(f"controller.{key}", d[key], "positive")
     if "gamma" in d:
         out["gamma"] = _check_gamma(d["gamma"])
-    if form == "boundary_layer":
+    if designed:
+        pass
+    elif form == "boundary_layer":
         if d.get("phi") is None:
             raise ScenarioError(
                 "controller.phi",
@@ -628,9 +659,10 @@ def _check_controller(d: Any) -> dict:
             "must not be given when controller.form = 'sign'; remove it, or set "
             "form = 'boundary_layer'",
         )
-    out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
-    if "adapt" in d:
-        out["adapt"] = _boolean("controller.adapt", d["adapt"])
+    if not designed:
+        out["theta_hat_E0"] = _check_theta(d.get("theta_hat_E0", "nominal"))
+        if "adapt" in d:
+            out["adapt"] = _boolean("controller.adapt", d["adapt"])
     if d.get("coriolis_bound") is not None:
         cb = _table("controller.coriolis_bound", d["coriolis_bound"])
         ctype = _string(
@@ -1213,6 +1245,7 @@ class _Builder:
         plant = self.plant(robot)
         reference = self.reference(robot)
         partition = self.partition(robot)
+        self._reference = reference
         controller = self.controller(robot, partition)
         kwargs = self.simulate_kwargs(robot)
         return ScenarioObjects(
@@ -1331,6 +1364,18 @@ class _Builder:
 
         d = _thaw(self.sc.reference)
         kind = d.pop("kind")
+        posture = d.pop("posture", None)
+        if posture is not None:
+            base = robot.mid_range() if posture == "mid_range" else robot.reference_coordinates
+            for key in _POSTURE_KINDS[kind]:
+                if key not in d:
+                    d[key] = [0.0] if key == "waypoints" else 0.0
+                rows = d[key] if key == "waypoints" else [d[key]]
+                shifted = []
+                for i, row in enumerate(rows):
+                    where = f"reference.{key}" + (f"[{i}]" if key == "waypoints" else "")
+                    shifted.append((base + _sized(where, row, robot.nv)).tolist())
+                d[key] = shifted if key == "waypoints" else shifted[0]
         try:
             if kind == "exciting":
                 ref = FourierSeries.exciting(robot, **d)
@@ -1481,6 +1526,8 @@ class _Builder:
             for name, value in zip(order, theta, strict=True):
                 full[par.index(name)] = value
             return ComputedTorque.from_parameters(par, full, kp=kp, kd=kd)
+        if c["form"] == "boundary_layer" and c.get("phi") is None:
+            return self.designed_controller(robot, partition)
         L = partition.n_estimated
         c_gain = _sized("controller.c", _thaw(c["c"]), nv, "positive")
         delta = _sized("controller.delta", _thaw(c["delta"]), nv, "positive")
@@ -1536,10 +1583,57 @@ class _Builder:
                 coriolis_bound=bound,
                 disturbance_bound=dist_bound,
                 adapt=c["adapt"],
+                reference=getattr(self, "_reference", None),
+                duration=self.sc.simulation["duration"],
+                control_period=self.sc.simulation["control_period"],
+                check_gains="raise" if c.get("check_gains", False) else "warn",
             )
         except RasmcError as exc:
             key = "controller.gamma" if "Gamma" in str(exc) else "controller"
             raise ScenarioError(key, str(exc)) from None
+
+    def designed_controller(self, robot, partition):
+        """The paper's law with every gain from :func:`rasmc.design.design`."""
+        from rasmc.controllers import DisturbanceBound, NominalCoriolisBound, RobustAdaptiveSMC
+
+        c = self.sc.controller
+        nv = robot.nv
+        segments = [
+            (
+                seg["t_start"],
+                *[
+                    _sized(f"controller.disturbance_bound[{i}].{k}", _thaw(seg[k]), nv, "nonneg")
+                    for k in ("d1", "d2", "d3")
+                ],
+            )
+            for i, seg in enumerate(c["disturbance_bound"])
+        ]
+        cb = c.get("coriolis_bound")
+        bound = None
+        if cb is not None and cb["type"] == "nominal":
+            bound = NominalCoriolisBound(
+                robot, margin=cb.get("margin", 0.5), floor=cb.get("floor", 0.0)
+            )
+        elif cb is not None:
+            raise ScenarioError(
+                "controller.coriolis_bound.type",
+                "must be 'nominal' when the gains are designed (leave the table out for the "
+                "designed bound)",
+            )
+        try:
+            return RobustAdaptiveSMC(
+                partition,
+                theta_hat_E0=self._theta_E0(robot, partition, c),
+                coriolis_bound=bound,
+                disturbance_bound=DisturbanceBound(segments, nv) if segments else None,
+                adapt=c.get("adapt", True),
+                reference=self._reference,
+                duration=self.sc.simulation["duration"],
+                control_period=self.sc.simulation["control_period"],
+                precision=c.get("precision"),
+            )
+        except RasmcError as exc:
+            raise ScenarioError("controller", str(exc)) from None
 
     @staticmethod
     def _theta_E0(robot, partition, c) -> np.ndarray:
@@ -1604,6 +1698,7 @@ class ScenarioRun:
             ``theta_hat_final``, ``theta_true`` and ``wall_time_s``.
         out: The folder written, or ``None``.
         wall_time_s: Wall-clock time of the simulation [s].
+        health: The verdict (:class:`rasmc.health.Health`) over the metrics window.
     """
 
     scenario: Scenario
@@ -1611,6 +1706,7 @@ class ScenarioRun:
     metrics: dict
     out: Path | None
     wall_time_s: float
+    health: Any = None
 
     def table(self) -> str:
         """Plain-text summary: per joint, errors and torques (and a comparison column)."""
@@ -1787,6 +1883,13 @@ def run_scenario(
         raise
     wall = time.perf_counter() - t0
     metrics = _metrics(scenario, result, objects.controller, wall)
-    run = ScenarioRun(scenario, result, metrics, d, wall)
+    window = tuple(metrics["window"]["window"]) if metrics.get("window") else None
+    health = result.health(window=window, steady="window_fallback" not in metrics)
+    result.info["health"] = health.to_dict()  # written into scenario.json by the save
+    metrics["health"] = health.to_dict()
+    design = getattr(objects.controller, "design", None)
+    if design is not None:
+        metrics["design"] = design.to_dict()
+    run = ScenarioRun(scenario, result, metrics, d, wall, health)
     _write_outputs(run, scenario.outputs["figures"] if figures is None else figures, overwrite)
     return run
