@@ -132,7 +132,9 @@ def test_cli_exits_1_on_an_unhealthy_run_unless_accepted(tmp_path):
     assert meta["info"]["health"]["ok"] is False
     ctl = meta["scenario"]["controller"]
     assert ctl["designed"] and len(ctl["phi"]) == 6 and ctl["design"]["phi"] == ctl["phi"]
-    kept = subprocess.run([*cmd, "--accept-unhealthy", "--overwrite"], capture_output=True, text=True, timeout=300)
+    kept = subprocess.run(
+        [*cmd, "--accept-unhealthy", "--overwrite"], capture_output=True, text=True, timeout=300
+    )
     assert kept.returncode == 0, kept.stderr
 
 
