@@ -49,16 +49,10 @@ def tracked(result) -> tuple[float, float]:
     return float(np.max(np.abs(result.e[tail]))), float(np.mean(np.any(result.saturated, axis=1)))
 
 
-XARM7_OPEN = pytest.mark.xfail(
-    strict=True,
-    reason="open: xarm7's joint 7 (M77 ~ 1.4e-4 kg·m², URDF damping 2, Coulomb 1 N·m) ends "
-    "~0.06 rad off with the designed gains; the verdict says failed (see the report)",
-)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "robot", [pytest.param(r, marks=XARM7_OPEN) if r == "xarm7" else r for r in sorted(SIX_ARMS)]
+    "robot",
+    sorted(SIX_ARMS),  # xarm7 included: its stiff wrist integrates implicitly now
 )
 def test_six_arms_track_with_designed_gains(robot):
     with warnings.catch_warnings():
