@@ -383,6 +383,8 @@ def _simulate_kwargs(sc: Scenario, nv: int) -> dict:
         for k in ("duration", "control_period", "substeps", "integrator", "max_velocity")
         if k in s
     }
+    if out.get("substeps") == "auto":
+        out["substeps"] = None  # chosen from the plant by rasmc.simulation
     if "q0" in s:
         out["q0"] = _sized("simulation.q0", s["q0"], nv, scalar=False)
     elif "q0_deg" in s:

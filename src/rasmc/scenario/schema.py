@@ -33,8 +33,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from rasmc._names import INTEGRATORS
 from rasmc.exceptions import ScenarioError
-from rasmc.simulation import INTEGRATORS
 
 __all__ = ["ScenarioModel", "json_schema", "show", "validate"]
 
@@ -466,8 +466,10 @@ class Simulation(Table):
 
     duration: Pos = Field(6.0, description="[s]")
     control_period: Pos = Field(1e-3, description="[s]")
-    substeps: Int1 = Field(10, description="plant steps per control period")
-    integrator: _choice(*INTEGRATORS) = "rk4"
+    substeps: Annotated[
+        Literal["auto"] | Annotated[int, Field(ge=1)], _rule('an integer >= 1 or "auto"')
+    ] = Field("auto", description='plant steps per control period; "auto": from the plant')
+    integrator: _choice(*INTEGRATORS) = "auto"
     q0: List | None = Field(None, description="joint coordinates [rad]")
     q0_deg: List | None = Field(None, description="joint coordinates [deg]")
     v0: List | None = Field(None, description="[rad/s]; default: the reference at t = 0")
