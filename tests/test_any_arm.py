@@ -49,17 +49,8 @@ def tracked(result) -> tuple[float, float]:
     return float(np.max(np.abs(result.e[tail]))), float(np.mean(np.any(result.saturated, axis=1)))
 
 
-XARM7_OPEN = pytest.mark.xfail(
-    strict=True,
-    reason="open: xarm7's joint 7 (M77 ~ 1.4e-4 kg·m², URDF damping 2, Coulomb 1 N·m) ends "
-    "~0.06 rad off with the designed gains; the verdict says failed (see the report)",
-)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "robot", [pytest.param(r, marks=XARM7_OPEN) if r == "xarm7" else r for r in sorted(SIX_ARMS)]
-)
+@pytest.mark.parametrize("robot", sorted(SIX_ARMS))
 def test_six_arms_track_with_designed_gains(robot):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the gripper notice of z1 and panda
@@ -132,7 +123,9 @@ def test_cli_exits_1_on_an_unhealthy_run_unless_accepted(tmp_path):
     assert meta["info"]["health"]["ok"] is False
     ctl = meta["scenario"]["controller"]
     assert ctl["designed"] and len(ctl["phi"]) == 6 and ctl["design"]["phi"] == ctl["phi"]
-    kept = subprocess.run([*cmd, "--accept-unhealthy", "--overwrite"], capture_output=True, text=True, timeout=300)
+    kept = subprocess.run(
+        [*cmd, "--accept-unhealthy", "--overwrite"], capture_output=True, text=True, timeout=300
+    )
     assert kept.returncode == 0, kept.stderr
 
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rasmc.exceptions import ConfigurationError, GainDesignError
+from rasmc.exceptions import ConfigurationError, GainDesignError, RasmcError
 from rasmc.parameters import Partition
 
 __all__ = [
@@ -45,6 +45,7 @@ __all__ = [
     "design",
     "sampled_slope_limit",
     "sampling_envelope",
+    "viscous_pinning",
 ]
 
 #: Default target precision |e_i| [rad]: the layer is sized for it (φ_i = c_i · precision).
@@ -52,7 +53,9 @@ DEFAULT_PRECISION = 0.01
 #: Default bandwidth of the layer's loop on s_i, d_i / m_i [1/s] (capped by the sampling).
 DEFAULT_BANDWIDTH = 100.0
 #: Default sliding-surface gain c_i [1/s] (capped at a quarter of the layer's bandwidth).
-DEFAULT_C = 10.0
+DEFAULT_C = 25.0
+#: On an over-damped joint (b_i T ≥ 2 m_i) c_i may go up to this over T (c_i T ≤ 0.1).
+OVERDAMPED_CT = 0.1
 #: Fraction of the sampled-layer limit used by default (ρ_L).
 LAYER_FRACTION = 0.5
 #: Fraction of the sampled-adaptation limit used by default (ρ_Γ, < 1).
@@ -62,6 +65,9 @@ GAMMA_SPREAD = 1e-3
 #: The Coriolis term of eq. (24) is kept if its slope stays within the sampled limit up to
 #: this many times the reference's speed; otherwise the design drops it (ZeroCoriolisBound).
 CORIOLIS_SPEED_FACTOR = 10.0
+#: Γ_jj of a held viscous estimate, relative to the smallest other Γ_jj (Γ stays positive
+#: definite, as eq. (25) needs, while b̂_i stays at its nominal value over a run).
+PINNED_GAMMA = 1e-6
 
 
 @dataclass(frozen=True)
@@ -265,6 +271,47 @@ def sampled_slope_limit(m, b, T: float) -> np.ndarray:
     return np.where(x < 1e-4, small, damped)
 
 
+def viscous_pinning(partition: Partition, b) -> tuple[np.ndarray, np.ndarray]:
+    """Which viscous-friction estimates the design holds at their nominal value.
+
+    On a joint with URDF damping ``b_i > 0`` the law's ``b̂_i v_k`` is part of the held loop
+    and needs ``|b̂_i − d_i| < b_i`` (DESIGN.md §4.2): the design keeps ``b̂_i`` at the
+    nominal ``b_i`` (``Γ_jj`` = :data:`PINNED_GAMMA` × the smallest other; a payload does not
+    change a joint's damping) and raises ``d_i`` to at least ``b_i``. A joint qualifies when
+    its viscous column is a parameter of its own, estimated (then held) or robust (its
+    nominal value is used as it is).
+
+    Args:
+        partition: The partition.
+        b: ``(nv,)`` nominal viscous friction [N·m·s/rad].
+
+    Returns:
+        ``(pinned, joints)``: a mask over the estimated parameters (``Γ_jj ≈ 0``) and one
+        over the joints (``d_i ≥ b_i``).
+    """
+    par = partition.parameterization
+    robot = par.regressor.robot
+    est = [par.index(n) for n in partition.estimated]
+    pinned = np.zeros(len(est), bool)
+    joints = np.zeros(robot.nv, bool)
+    for i, dof in enumerate(robot.dof_names):
+        if not b[i] > 0:
+            continue
+        try:
+            col = par.regressor.index(f"{dof}.viscous")
+        except RasmcError:
+            continue
+        own = [
+            k for k in np.flatnonzero(par.matrix[col]) if np.count_nonzero(par.matrix[:, k]) == 1
+        ]
+        if len(own) != 1 or np.count_nonzero(par.matrix[col]) != 1:
+            continue  # mixed with other parameters: nothing to hold
+        if own[0] in est:
+            pinned[est.index(own[0])] = True
+        joints[i] = True
+    return pinned, joints
+
+
 def _reference_samples(reference, duration, samples: int):
     ts = np.linspace(0.0, float(duration), max(int(samples), 2))
     return ts, reference.sample(ts)
@@ -370,7 +417,14 @@ def design(
     c_vec = None if c is None else np.broadcast_to(np.asarray(c, float), (n,)).astype(float)
     c_est = np.full(n, DEFAULT_C) if c_vec is None else c_vec
     needed = 2.0 * r / (c_est * target)  # the slope at which phi_i = c_i ε suffices
+    # A damped joint whose viscous estimate is held at its nominal value (Γ_jj = 0 below,
+    # or a robust parameter) takes d_i ≥ b_i: with b̂_i = b_i the held loop's factor is
+    # a - (d/b - 1)(1 - a) = a = exp(-bT/m) ∈ (0, 1) at d = b, for any m (DESIGN.md §4.2).
     slope = np.minimum(np.maximum(bandwidth * m, needed), layer_fraction * d_max)
+    pinned, pinned_joints = viscous_pinning(partition, b)
+    # Γ is sized on the slope before the raise: a larger d only helps eq. (25)'s bound.
+    slope_adapt = slope.copy()
+    slope = np.where(pinned_joints, np.minimum(np.maximum(slope, b), layer_fraction * d_max), slope)
     for i, j in enumerate(robot.dof_names):
         limits.append(
             Limit(
@@ -423,7 +477,10 @@ def design(
 
     # 2. c (eq. (8)) and phi from the target precision: |e_i| <~ phi_i / c_i.
     if c_vec is None:
-        c_vec = np.minimum(DEFAULT_C, lam / 4.0)
+        # An over-damped joint settles its velocity within a period (v_{k+1} ≈ τ_k/b): its
+        # inner loop is deadbeat at d = b and c is limited by the sampling only, c T ≤ 0.1.
+        c_cap = np.where(pinned_joints & (b * T >= 2.0 * m), OVERDAMPED_CT / T, DEFAULT_C)
+        c_vec = np.minimum(c_cap, lam / 4.0)
     # phi_i >= 2 r_i / d_i keeps delta_i = d_i phi_i - r_i >= r_i.
     phi = np.maximum(c_vec * target, 2.0 * r / slope)
     delta = slope * phi - r
@@ -434,7 +491,7 @@ def design(
     # velocity envelope w_i (2 φ_i, or what the Coulomb friction ξ_i can cause within one
     # period, ξ_i·min(1/b_i, 2T/m_i)), Y_E is also taken at |v_d| + w and |a_d| + c w.
     L = partition.n_estimated
-    Dinv = 1.0 / slope
+    Dinv = 1.0 / slope_adapt
     xi = np.maximum(robot.friction, 0.0)
     with np.errstate(divide="ignore"):
         w = np.maximum(2.0 * phi, xi * np.minimum(np.where(b > 0, 1.0 / b, np.inf), 2 * T / m))
@@ -459,6 +516,8 @@ def design(
             diag = np.maximum(diag, np.einsum("ij,i,ij->j", Y_off, Dinv, Y_off))
         floor = max(float(diag.max()), 1e-300) * GAMMA_SPREAD
         g = 1.0 / np.maximum(diag, floor)
+        if pinned.any():  # viscous friction of a damped joint: held at its nominal value
+            g[pinned] = PINNED_GAMMA * (g[~pinned].min() if (~pinned).any() else g.min())
         lam_max, t_max = 0.0, 0.0
         sq = np.sqrt(g)
         for k, (*_, Y_E, _, Y_off) in enumerate(rows):
