@@ -35,8 +35,10 @@ ONE_LINK = """<robot name="one_link">
 </robot>"""
 
 
-def _held_loop_growth(m: float, b: float, g: float, periods: int = 60) -> float:
-    """|v| after ``periods`` of m v̇ = −b v + (b − g) v_k, the torque held over T.
+def _held_loop_growth(
+    m: float, b: float, g: float, periods: int = 60, b_hat: float | None = None
+) -> float:
+    """|v| after ``periods`` of m v̇ = −b v + (b̂ − g) v_k, the torque held over T.
 
     Integrated with 400 RK4 steps per period, independently of the closed form.
     """
@@ -46,7 +48,7 @@ def _held_loop_growth(m: float, b: float, g: float, periods: int = 60) -> float:
         return (-b * x + u) / m
 
     for _ in range(periods):
-        u = (b - g) * v  # friction compensation b v_k minus the layer's slope g v_k
+        u = ((b if b_hat is None else b_hat) - g) * v  # b̂ v_k minus the layer's slope g v_k
         for _ in range(400):
             k1 = f(v, u)
             k2 = f(v + h / 2 * k1, u)
@@ -65,6 +67,39 @@ def test_sampled_slope_limit_is_where_the_held_loop_turns_unstable(m, b):
 
 def test_sampled_slope_limit_without_friction_is_2m_over_T():
     assert float(sampled_slope_limit(0.3, 0.0, T)) == pytest.approx(2 * 0.3 / T, rel=1e-9)
+
+
+def test_an_over_damped_joint_needs_its_viscous_estimate_held():
+    # DESIGN.md §4.2: xarm7's joint 7 (m = 1.4e-4, b = 2, bT/2m = 7): with b̂ = b the held loop
+    # at d = b decays by exp(-bT/m) per period; with b̂ off by more than b from d it diverges.
+    m, b = 1.4e-4, 2.0
+    assert _held_loop_growth(m, b, b, periods=5) < 1e-10
+    assert _held_loop_growth(m, b, b, periods=60, b_hat=b + 0.8 * b) < 1e-3
+    assert _held_loop_growth(m, b, b, periods=60, b_hat=b + 1.2 * b) > 1e3
+
+
+# The mass sits on the axis: the joint's inertia is Izz = 1e-4 kg·m² alone.
+DAMPED_LINK = ONE_LINK.replace('izz="0.01"', 'izz="1e-4"').replace(
+    "</joint>", '<dynamics damping="2.0" friction="1.0"/></joint>'
+)
+
+
+def test_design_holds_the_viscous_estimate_of_a_damped_joint():
+    robot = rasmc.load_robot(DAMPED_LINK)
+    base = rasmc.base_parameters(rasmc.Regressor(robot))
+    part = rasmc.Partition(base, estimated=base.names)  # friction estimated too
+    assert "j.viscous" in part.estimated
+    ref = MinimumJerk([np.zeros(1), np.full(1, 0.3)], times=[0.0, 1.0])
+    g = design(part, ref, duration=1.0)
+    k = part.estimated.index("j.viscous")
+    others = np.delete(g.gamma, k)
+    assert g.gamma[k] > 0 and g.gamma[k] <= 1e-5 * others.min()  # Γ stays positive definite
+    m = 1e-4  # the only inertia of the joint
+    assert g.inertia[0] == pytest.approx(m, rel=1e-6)
+    assert g.slope[0] >= 2.0  # d ≥ b: deadbeat-like held loop with b̂ = b
+    assert g.slope[0] <= float(sampled_slope_limit(m, 2.0, T))
+    assert 2.0 * T >= 2 * m and g.c[0] == pytest.approx(0.1 / T)  # over-damped: c T = 0.1
+    assert g.ok
 
 
 class _ConstantAcceleration:
