@@ -175,3 +175,27 @@ def test_inspect_lists_controlled_and_locked_joints():
     )
     assert out.returncode == 0, out.stderr
     assert "Controlled joints (6): joint1" in out.stdout and "locked: jointGripper" in out.stdout
+
+
+def test_a_gripper_whose_link_and_joint_share_a_name_is_locked():
+    import pinocchio as pin
+
+    import rasmc
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        arm = rasmc.load_robot("so100", fix_base=True)  # link and joint are both "gripper"
+    assert not [w for w in caught if "could not lock" in str(w.message)]
+    assert arm.locked_joint_names == ["gripper"] and arm.nv == 5
+    names = [f.name for f in arm.model.frames]
+    assert names.count("gripper") == 2 and not [n for n in names if "\x00" in n]
+    full = rasmc.load_robot("so100", fix_base=True, lock_grippers=False)
+    assert full.nv == 6 and full.dof_names[:5] == arm.dof_names
+    # the locked model is the full one with the gripper held at its reference position
+    q = arm.mid_range() + 0.2
+    qf = np.concatenate([q, full.reference_coordinates[5:]])
+    Mf = full.mass_matrix(full.configuration(qf))
+    assert np.allclose(arm.mass_matrix(arm.configuration(q)), Mf[:5, :5], atol=1e-12)
+    g = pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.configuration(q))
+    gf = pin.computeGeneralizedGravity(full.model, full.model.createData(), full.configuration(qf))
+    assert np.allclose(g, gf[:5], atol=1e-10)

@@ -346,7 +346,7 @@ class Robot:
                     )
             geoms = [g for g in (visual_model, collision_model) if g is not None]
             try:
-                reduced = pin.buildReducedModel(model, geoms, sorted(set(lock_ids)), q0)
+                reduced = _build_reduced_model(model, geoms, sorted(set(lock_ids)), q0)
             except Exception as exc:  # Pinocchio refuses some models (e.g. duplicate names)
                 if extra:  # the default gripper lock is what failed: keep the grippers
                     import dataclasses
@@ -687,6 +687,33 @@ class Robot:
 def _is_gripper_name(name: str) -> bool:
     low = name.lower()
     return any(w in low for w in _GRIPPER_WORDS)
+
+
+def _build_reduced_model(model: pin.Model, geoms: list, lock_ids: list[int], q0: np.ndarray):
+    """``pin.buildReducedModel``, also when a link and a joint share a name.
+
+    Pinocchio refuses to reduce a model where two frames have one name ("Several frames
+    match the filter"), which URDFs do (so100: link and joint ``gripper``). The body frames
+    of such names are renamed for the reduction and given their names back afterwards.
+    """
+    names = [f.name for f in model.frames]
+    dup = {n for n in names if names.count(n) > 1}
+    body = [i for i, f in enumerate(model.frames) if f.name in dup and f.type == pin.BODY]
+    if not body:
+        return pin.buildReducedModel(model, geoms, lock_ids, q0)
+    model = pin.Model(model)
+    tag = "\x00rasmc_body"
+    for i in body:
+        frame = model.frames[i]
+        frame.name += tag
+        model.frames[i] = frame
+    reduced = pin.buildReducedModel(model, geoms, lock_ids, q0)
+    out = reduced[0] if isinstance(reduced, tuple) else reduced
+    for i, frame in enumerate(out.frames):
+        if frame.name.endswith(tag):
+            frame.name = frame.name[: -len(tag)]
+            out.frames[i] = frame
+    return reduced
 
 
 def gripper_joints(model: pin.Model) -> list[str]:
