@@ -141,8 +141,8 @@ def test_gripper_joints_are_locked_by_default_with_a_notice():
         "panda_finger_joint2",
     ]
     assert panda.end_effector_frame() == "panda_hand_tcp"
-    assert rasmc.load_robot("panda", lock_grippers=False).nv == 9
     kept = rasmc.load_robot("panda", lock_grippers=False)
+    assert kept.nv == 9
     assert robot_from_spec(kept.spec()).nv == 9  # the choice survives a saved result
     with pytest.warns(GripperLockedNotice):
         assert robot_from_spec(panda.spec()).nv == 7
@@ -159,7 +159,7 @@ def test_mid_range_exists_on_every_robot_in_joint_coordinates():
     lo, hi = kinova.coordinate_limits()
     assert mid.shape == (6,)
     limited = np.isfinite(lo)
-    assert np.allclose(mid[limited], 0.5 * (lo + hi)[limited])
+    assert np.allclose(mid[limited], 0.5 * (lo[limited] + hi[limited]))
     assert np.allclose(mid[~limited], kinova.reference_coordinates[~limited])
     q = kinova.configuration(mid + 0.3)  # the README's "q0 + 0.4" pattern, in coordinates
     wrapped = np.angle(np.exp(1j * (kinova.coordinates(q) - (mid + 0.3))))  # modulo 2π
