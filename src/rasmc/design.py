@@ -18,6 +18,8 @@ bounds; in short, with ``T`` the control period and the reference sampled at ``t
     |e_i| &\lesssim φ_i / c_i && \text{Section IV}
 
 with ``b_i`` the nominal viscous friction, ``D = diag(d)`` and ``Y_E = Y_E(q_d, v_d, a_d)``.
+On a damped joint the viscous estimate is held at its nominal value and ``d_i ≥ b_i``
+(:func:`viscous_pinning`, DESIGN.md §4.2).
 The torque the law will demand, ``τ̂ = Y(q_d, v_d, a_d) θ̂ + k`` (nominal inverse dynamics
 plus the switching gain of eq. (21)), is compared with the effort limits.
 
@@ -368,7 +370,8 @@ def design(
             where the sampling allows. Default :data:`DEFAULT_PRECISION`.
         bandwidth: Wanted bandwidth of the layer's loop on ``s_i``, ``d_i/m_i`` [1/s]; the
             sampled limit caps it per joint.
-        c: ``C_s`` [1/s]. Default: ``min(5, bandwidth/10)``-ish per joint, see DESIGN.md.
+        c: ``C_s`` [1/s]. Default per joint: ``min(25, λ_i/4)`` with ``λ_i = d_i/m_i``, and
+            ``min(0.1/T, λ_i/4)`` on an over-damped joint (``b_i T ≥ 2 m_i``), DESIGN.md §4.
         theta_hat_E0: Initial estimate (for the torque check). Default: the nominal values.
         effort_limit: ``(nv,)`` [N·m]. Default: the URDF's (zero or inf means none).
         coriolis_margin: Margin of the nominal Coriolis bound the gain will use.
