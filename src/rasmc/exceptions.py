@@ -126,6 +126,10 @@ class TrajectoryLimitError(ConfigurationError):
     """A reference leaves the robot's position, velocity or acceleration limits."""
 
 
+class ResourceLimitError(ConfigurationError):
+    """A run would need more memory than the machine can give (refused before it starts)."""
+
+
 class SimulationError(RasmcError, RuntimeError):
     """The simulation could not go on (it diverged, or the state became non-finite)."""
 

@@ -409,6 +409,13 @@ class Partition:
         self._P = None if sel is not None else np.ascontiguousarray(par.matrix[:, order])
         self.robust_nominal = self._vector(robust_nominal, "robust_nominal", default=0.0)
         self.robust_bound = self._vector(robust_bound, "robust_bound", default=0.0)
+        if not np.all(np.isfinite(self.robust_nominal)):
+            names = zip(self.robust, self.robust_nominal, strict=True)
+            bad = [n for n, a in names if not np.isfinite(a)]
+            raise ParameterError(
+                f"The robust nominal values θ̂_R must be finite; not finite for {bad}. Give a "
+                "number for each (e.g. the URDF's value: robust_nominal=None uses 0)."
+            )
         if np.any(self.robust_bound < 0) or not np.all(np.isfinite(self.robust_bound)):
             bad = [n for n, a in zip(self.robust, self.robust_bound, strict=True) if not a >= 0]
             raise ParameterError(
@@ -429,8 +436,18 @@ class Partition:
                     f"{what} gives no value for the robust parameters {missing}; "
                     "give one for each robust parameter."
                 )
-            return np.array([float(values[k]) for k in self.robust])
-        arr = np.asarray(values, float).reshape(-1)
+            try:
+                return np.array([float(values[k]) for k in self.robust])
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"{what} must map each robust parameter to a number; got {dict(values)!r}."
+                ) from None
+        try:
+            arr = np.asarray(values, float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"{what} must be a list of {n} numbers (one per robust parameter); got {values!r}."
+            ) from None
         if arr.shape != (n,):
             raise ShapeError(
                 f"{what} has {arr.size} values; the robust group {list(self.robust)} has {n}."

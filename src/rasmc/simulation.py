@@ -19,6 +19,7 @@ simulator hands it ``t, q, v`` and the reference, never the plant.
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -32,6 +33,7 @@ from rasmc.disturbances import Disturbance, ZeroDisturbance
 from rasmc.exceptions import (
     ConfigurationError,
     DivergenceError,
+    ResourceLimitError,
     ShapeError,
     SimulationInterrupted,
 )
@@ -133,7 +135,12 @@ class Plant:
                     f"Plant event at t={ev.t} s changes the robot to one with nq={ev.robot.nq}, "
                     f"nv={ev.robot.nv}; the plant has nq={self.robot.nq}, nv={self.robot.nv}."
                 )
-        if self.noise_q < 0 or self.noise_v < 0:
+        if not (
+            math.isfinite(self.noise_q)
+            and math.isfinite(self.noise_v)
+            and self.noise_q >= 0
+            and self.noise_v >= 0
+        ):
             raise ConfigurationError("Measurement noise standard deviations must be >= 0.")
         if not self.coulomb_smoothing >= 0:
             raise ConfigurationError(
@@ -418,6 +425,58 @@ def plant_steps(
     return integrator, int(substeps), lam
 
 
+#: Bytes a run's log may take, at most, as a fraction of the memory available when it starts.
+LOG_MEMORY_FRACTION = 0.5
+
+
+def _available_memory() -> int | None:
+    """Bytes of physical memory available now (Linux ``/proc/meminfo``), or ``None``."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def log_bytes(n_rows: int, nq: int, nv: int, n_estimated: int) -> int:
+    """Bytes that :func:`simulate` allocates for a log of ``n_rows`` control steps.
+
+    The per-row count is the result's arrays (``t``, ``V``, ``V_φ``; ``q``, ``q_measured``,
+    ``q_d`` of size ``nq``; 11 arrays of size ``nv``; ``θ̂`` and ``θ_true``; two boolean flags
+    per joint) and the reference sampled up front (``q_d, v_d, a_d``, size ``nv`` each).
+    """
+    floats = 3 + 3 * nq + 14 * nv + 2 * n_estimated
+    return int(n_rows) * (8 * floats + 2 * nv)
+
+
+def _check_log_memory(N, nq, nv, L, duration, control_period) -> None:
+    need = log_bytes(N, nq, nv, L)
+    avail = _available_memory()
+    if avail is None or need <= LOG_MEMORY_FRACTION * avail:
+        return
+    fits = int(LOG_MEMORY_FRACTION * avail / max(need / N, 1))
+    raise ResourceLimitError(
+        f"A run of {duration:g} s at a control period of {control_period:g} s logs {N:,} steps: "
+        f"about {_human_bytes(need)} of memory, more than {LOG_MEMORY_FRACTION:.0%} of the "
+        f"{_human_bytes(avail)} available. Shorten the duration (at most about "
+        f"{fits * control_period:,.0f} s here) or lengthen the control period."
+    )
+
+
+def _human_bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000.0
+    return f"{n:.3g} PB"  # pragma: no cover
+
+
 def simulate(
     controller: Controller,
     plant: Plant,
@@ -525,6 +584,9 @@ def simulate(
     nq, nv = true0.nq, true0.nv
     n_steps = int(round(duration / control_period))
     N = n_steps + 1
+    _check_log_memory(N, nq, nv, len(controller.estimated_names), duration, control_period)
+    if progress is not None:  # at once, before the reference is sampled up front
+        progress(0.0)
     h = control_period / substeps
     ts = np.arange(N) * control_period
 
@@ -546,6 +608,17 @@ def simulate(
     v = np.array(Vd[0] if v0 is None else v0, float).reshape(-1)
     if v.shape != (nv,):
         raise ShapeError(f"v0 must have shape ({nv},); got {v.shape}.")
+    for what, x in (("q0", q), ("v0", v)):
+        if not np.all(np.isfinite(x)):
+            raise ConfigurationError(
+                f"{what} must be finite; got {np.asarray(x).tolist()} (joint coordinates [rad], "
+                "velocities [rad/s])."
+            )
+    if max_velocity is not None and not (max_velocity > 0 and math.isfinite(max_velocity)):
+        raise ConfigurationError(
+            f"max_velocity must be a positive number [rad/s] (a faster joint means divergence), "
+            f"or None for 50 × each joint's velocity limit; got {max_velocity}."
+        )
     if max_velocity is None:
         vmax = 50.0 * np.maximum(
             np.where(np.isfinite(true0.velocity_limit), true0.velocity_limit, 1.0), 1.0
@@ -703,9 +776,18 @@ def simulate(
                 float,
             )
             if tau.shape != (nv,) or not np.isfinite(tau).all():
+                if tau.shape == (nv,):
+                    pairs = zip(true0.dof_names, tau, strict=True)
+                    bad = [n for n, x in pairs if not np.isfinite(x)]
+                    what = f"a non-finite torque on {bad}"
+                else:
+                    what = f"a torque of shape {tau.shape} (expected ({nv},))"
+                partial = build(k, False, "non-finite torque")
                 raise DivergenceError(
-                    "The controller returned a non-finite or wrong-shaped torque at "
-                    f"t = {t:.4f} s: {tau}."
+                    f"The controller returned {what} at t = {t:.4f} s. The result up to the "
+                    "previous step is in `.partial`"
+                    + (f" and saved in {str(save_to)!r}." if save_to is not None else "."),
+                    partial=partial,
                 )
             tau_app = np.minimum(np.maximum(tau, -bound), bound) if any_clip else tau
             log_q[k], log_v[k] = q, v

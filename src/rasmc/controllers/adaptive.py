@@ -14,7 +14,13 @@ __all__ = ["AdaptiveController", "gamma_matrix"]
 
 def gamma_matrix(gamma, L: int) -> np.ndarray:
     """``Γ`` from a scalar, an ``(L,)`` diagonal or an ``(L, L)`` matrix, checked SPD."""
-    G = np.asarray(gamma, float)
+    try:
+        G = np.asarray(gamma, float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(
+            f"Gamma must be a positive number, a list of {L} positive numbers or an {L}×{L} "
+            f"symmetric positive definite matrix (eq. (12)); got {gamma!r}."
+        ) from None
     if G.ndim == 0 or (G.ndim == 1 and G.size == L):
         G = np.diag(np.broadcast_to(G, (L,)).astype(float))
     if G.shape != (L, L):
