@@ -35,14 +35,19 @@ def _script():
     return module
 
 
-def test_the_four_first_notebooks_are_there():
+def test_the_six_notebooks_are_there_and_the_readme_lists_them():
     names = [p.name for p in NOTEBOOKS]
-    assert {
+    expected = {
         "01_paper_examples.ipynb",
         "02_any_urdf.ipynb",
         "03_boundary_layer.ipynb",
         "04_parameter_convergence.ipynb",
-    } <= set(names)
+        "05_your_own_arm.ipynb",
+        "06_studies.ipynb",
+    }
+    assert expected <= set(names)
+    readme = (ROOT / "README.md").read_text()
+    assert all(f"`{n}`" in readme for n in names), "list every notebook in the README"
 
 
 #: Text in a stored output that would tie it to one machine (absolute paths).
