@@ -84,6 +84,16 @@ class Controller(ABC):
         return {"type": type(self).__name__}
 
     # ------------------------------------------------------------------ helpers
+    def _use_parameters(self, parameterization, theta) -> None:
+        """Take the model as ``Y_user(q, v, a) θ`` of ``parameterization`` (checked size)."""
+        theta = np.asarray(theta, float).reshape(-1)
+        if theta.shape != (parameterization.size,):
+            raise ShapeError(
+                f"theta has {theta.size} values; the parameterisation has {parameterization.size}."
+            )
+        self._parameterization = parameterization
+        self._theta = theta
+
     def _errors(self, q, v, q_d, v_d) -> tuple[np.ndarray, np.ndarray]:
         robot = self.robot
         q = np.asarray(q, float)

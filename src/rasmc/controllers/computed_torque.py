@@ -14,7 +14,6 @@ import numpy as np
 
 from rasmc._validation import as_vector
 from rasmc.controllers.base import Controller, ControlStep
-from rasmc.exceptions import ShapeError
 from rasmc.parameters import Parameterization
 from rasmc.robot import Robot
 
@@ -51,13 +50,7 @@ class ComputedTorque(Controller):
     ) -> ComputedTorque:
         """Computed torque whose model is ``Y_user(q, v, a) θ`` (friction included)."""
         out = cls(parameterization.regressor.robot, kp=kp, kd=kd)
-        theta = np.asarray(theta, float).reshape(-1)
-        if theta.shape != (parameterization.size,):
-            raise ShapeError(
-                f"theta has {theta.size} values; the parameterisation has {parameterization.size}."
-            )
-        out._parameterization = parameterization
-        out._theta = theta
+        out._use_parameters(parameterization, theta)
         return out
 
     def compute_torque(self, t, q, v, q_d, v_d, a_d):

@@ -16,7 +16,6 @@ import numpy as np
 
 from rasmc._validation import as_vector
 from rasmc.controllers.base import Controller, ControlStep
-from rasmc.exceptions import ShapeError
 from rasmc.parameters import Parameterization
 from rasmc.robot import Robot
 
@@ -51,13 +50,7 @@ class PDGravity(Controller):
     ) -> PDGravity:
         """PD + gravity whose gravity model is ``Y_user(q, 0, 0) θ``."""
         out = cls(parameterization.regressor.robot, kp=kp, kd=kd)
-        theta = np.asarray(theta, float).reshape(-1)
-        if theta.shape != (parameterization.size,):
-            raise ShapeError(
-                f"theta has {theta.size} values; the parameterisation has {parameterization.size}."
-            )
-        out._parameterization = parameterization
-        out._theta = theta
+        out._use_parameters(parameterization, theta)
         return out
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
