@@ -50,10 +50,7 @@ def tracked(result) -> tuple[float, float]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "robot",
-    sorted(SIX_ARMS),  # xarm7 included: its stiff wrist integrates implicitly now
-)
+@pytest.mark.parametrize("robot", sorted(SIX_ARMS))
 def test_six_arms_track_with_designed_gains(robot):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the gripper notice of z1 and panda
@@ -144,8 +141,8 @@ def test_gripper_joints_are_locked_by_default_with_a_notice():
         "panda_finger_joint2",
     ]
     assert panda.end_effector_frame() == "panda_hand_tcp"
-    assert rasmc.load_robot("panda", lock_grippers=False).nv == 9
     kept = rasmc.load_robot("panda", lock_grippers=False)
+    assert kept.nv == 9
     assert robot_from_spec(kept.spec()).nv == 9  # the choice survives a saved result
     with pytest.warns(GripperLockedNotice):
         assert robot_from_spec(panda.spec()).nv == 7
@@ -162,7 +159,7 @@ def test_mid_range_exists_on_every_robot_in_joint_coordinates():
     lo, hi = kinova.coordinate_limits()
     assert mid.shape == (6,)
     limited = np.isfinite(lo)
-    assert np.allclose(mid[limited], 0.5 * (lo + hi)[limited])
+    assert np.allclose(mid[limited], 0.5 * (lo[limited] + hi[limited]))
     assert np.allclose(mid[~limited], kinova.reference_coordinates[~limited])
     q = kinova.configuration(mid + 0.3)  # the README's "q0 + 0.4" pattern, in coordinates
     wrapped = np.angle(np.exp(1j * (kinova.coordinates(q) - (mid + 0.3))))  # modulo 2π
@@ -178,3 +175,27 @@ def test_inspect_lists_controlled_and_locked_joints():
     )
     assert out.returncode == 0, out.stderr
     assert "Controlled joints (6): joint1" in out.stdout and "locked: jointGripper" in out.stdout
+
+
+def test_a_gripper_whose_link_and_joint_share_a_name_is_locked():
+    import pinocchio as pin
+
+    import rasmc
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        arm = rasmc.load_robot("so100", fix_base=True)  # link and joint are both "gripper"
+    assert not [w for w in caught if "could not lock" in str(w.message)]
+    assert arm.locked_joint_names == ["gripper"] and arm.nv == 5
+    names = [f.name for f in arm.model.frames]
+    assert names.count("gripper") == 2 and not [n for n in names if "\x00" in n]
+    full = rasmc.load_robot("so100", fix_base=True, lock_grippers=False)
+    assert full.nv == 6 and full.dof_names[:5] == arm.dof_names
+    # the locked model is the full one with the gripper held at its reference position
+    q = arm.mid_range() + 0.2
+    qf = np.concatenate([q, full.reference_coordinates[5:]])
+    Mf = full.mass_matrix(full.configuration(qf))
+    assert np.allclose(arm.mass_matrix(arm.configuration(q)), Mf[:5, :5], atol=1e-12)
+    g = pin.computeGeneralizedGravity(arm.model, arm.model.createData(), arm.configuration(q))
+    gf = pin.computeGeneralizedGravity(full.model, full.model.createData(), full.configuration(qf))
+    assert np.allclose(g, gf[:5], atol=1e-10)
