@@ -14,7 +14,7 @@ from rasmc import cli
 from rasmc.cli import main
 from rasmc.results import load_result
 
-COMMANDS = ("run", "paper", "inspect", "robots", "presets", "viz")
+COMMANDS = ("run", "paper", "inspect", "robots", "presets", "schema", "viz")
 
 
 def run(capsys, *argv):
@@ -69,7 +69,8 @@ def test_run_preset_writes_everything(capsys, tmp_path):
     names = {p.name for p in out.iterdir()}
     assert {"result.npz", "scenario.json", "metrics.json", "scenario.toml", "figure.png"} <= names
     assert "joint1" in stdout and "max|e|" in stdout
-    assert "100.0%" in err and "[" in err  # the progress bar
+    assert "100.0%" in err and "ETA" in err  # the progress bar (one line when piped)
+    assert "\x1b[" not in stdout + err  # no colour or cursor codes when not a terminal
     assert load_result(out).n_steps == 201
 
 
@@ -180,17 +181,17 @@ def test_interrupted_run_exits_130_and_keeps_the_partial_result(capsys, tmp_path
     assert 0 < partial.n_steps < 401
 
 
-def test_progress_bar_draws_and_ends_its_line():
+def test_progress_bar_reports_time_and_ends_its_line():
     import io
 
     stream = io.StringIO()
-    bar = cli.ProgressBar(2.0, stream=stream, width=10, min_interval=0.0)
+    bar = cli.ProgressBar(2.0, stream=stream, description="ex")
     bar(0.5)
     bar(1.0)
     bar.close()
     text = stream.getvalue()
-    assert "[#####-----]  50.0%" in text and "[##########] 100.0%" in text
-    assert text.endswith("\n")
+    assert "ex" in text and "100.0%" in text and "t = 2.00/2.00 s" in text and "ETA" in text
+    assert text.endswith("\n") and "\x1b[" not in text
 
 
 # ------------------------------------------------------------------------- paper
@@ -357,7 +358,9 @@ def test_examples_command_runs_and_writes(capsys, tmp_path):
     assert "computed_torque" in out and "rasmc" in out
     # One progress bar per controller's run, each under the example's name.
     assert "panda_fourier: rasmc" in err and "panda_fourier: computed_torque" in err
-    assert all("100.0%" in bar for bar in err.split("panda_fourier: ")[1:])
+    for key in ("rasmc", "computed_torque"):  # piped: plain lines, the last one at 100 %
+        lines = [line for line in err.splitlines() if line.startswith(f"panda_fourier: {key} ")]
+        assert lines and "100.0%" in lines[-1], err
     folder = tmp_path / "panda_fourier"
     for name in (
         "metrics.json",

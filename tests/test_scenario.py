@@ -551,3 +551,105 @@ def test_interrupted_run_keeps_the_partial_result(tmp_path):
     assert 100 <= partial.n_steps < 501
     assert partial.n_steps == info.value.partial.n_steps
     assert json.loads((out / "metrics.json").read_text())["completed"] is False
+
+
+# ------------------------------------------------------------------- JSON Schema
+def _cli_schema(capsys) -> dict:
+    from rasmc.cli import main
+
+    assert main(["schema"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_cli_schema_validates_every_preset_and_resolved_file(capsys):
+    import jsonschema  # in the test extra
+
+    schema = _cli_schema(capsys)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    for name in list_presets():
+        raw = tomllib.loads(preset_path(name).read_text())
+        errors = list(validator.iter_errors(raw))
+        assert not errors, (name, [e.message for e in errors])
+        resolved = tomllib.loads(load_scenario(name).to_toml())
+        assert not list(validator.iter_errors(resolved)), name
+    # a table that leaves out its type is the default kind, and only that one
+    child = {"extends": "paper_example1", "controller": {"theta_hat_E0": "nominal"}}
+    assert not list(validator.iter_errors(child))
+    load_scenario(child)
+
+
+def test_cli_schema_refuses_what_load_scenario_refuses(capsys):
+    # An independent validator (jsonschema) agrees with pydantic on bad files.
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(_cli_schema(capsys))
+    bad = [
+        with_("colour", "red"),
+        with_("controller.gama", 1.0),
+        with_("controller.gamma", -1),
+        with_("simulation.substeps", 2.5),
+        with_("simulation.integrator", "rk45"),
+        with_("reference.kind", "spline"),
+        with_("plant.disturbance", [{"type": "viscous"}]),
+        with_("plant.disturbance", [{"amplitude": 1.0, "omega": 1.0}]),  # no type
+        with_("robot.fix_base", "yes"),
+    ]
+    for data in bad:
+        assert list(validator.iter_errors(data)), data
+        with pytest.raises(ScenarioError):
+            load_scenario(data)
+    assert not list(validator.iter_errors(BASE))
+
+
+def test_schema_documents_units():
+    from rasmc.scenario import json_schema
+
+    text = json.dumps(json_schema(), ensure_ascii=False)
+    for phrase in ("[rad/s]", "[N·m·s/rad]", "eq. 21", "[kg]"):
+        assert phrase in text, phrase
+
+
+def test_toml_writer_joins_short_arrays_and_keeps_the_values():
+    from rasmc.scenario.load import _compact, tomli_w
+
+    data = {
+        "a": [1.0, 2.0],
+        "s": ["x, y", "z]", "w"],  # a comma, and a bracket, inside strings
+        "m": [[1.0, 0.0], [0.0, 1.0]],
+        "long": [0.123456789] * 12,
+    }
+    text = _compact(tomli_w.dumps(data))
+    assert tomllib.loads(text) == data
+    assert "a = [1.0, 2.0]\n" in text and "    [1.0, 0.0],\n" in text
+    assert "long = [\n" in text  # longer than 80 characters: one item per line
+
+
+def test_no_gains_means_designed_gains_and_the_file_round_trips():
+    data = with_("controller", {"type": "rasmc", "theta_hat_E0": [0.72, 0.25, 0.32]})
+    sc = load_scenario(data)
+    assert not {"c", "gamma", "delta", "phi"} & set(sc.controller)
+    assert load_scenario(tomllib.loads(sc.to_toml())) == sc  # still designed when read back
+    ctl = sc.build().controller
+    assert ctl.design is not None and np.all(ctl.phi > 0) and np.all(ctl.c > 0)
+    given = load_scenario(with_("controller.phi", 0.4, data))  # a gain given: the rest default
+    assert given.controller["c"] == 3.0 and given.controller["gamma"] == 0.05
+    assert given.build().controller.design is None
+    with pytest.raises(ScenarioError, match=r"^controller\.phi: is required"):
+        load_scenario(with_("controller.c", 4.0, data))
+
+
+def test_reference_posture_offsets_positions():
+    data = with_("reference", {"kind": "constant", "q": [0.1, -0.2], "posture": "mid_range"})
+    objects = load_scenario(data).build()
+    robot = objects.robot
+    np.testing.assert_allclose(objects.reference.q, robot.mid_range() + [0.1, -0.2])
+    data = with_(
+        "reference",
+        {"kind": "minimum_jerk", "waypoints": [0.0, [0.3, 0.0]], "times": [0.0, 1.0]},
+    )
+    data["reference"]["posture"] = "reference"
+    ref = load_scenario(data).build().reference
+    np.testing.assert_allclose(ref.sample(1.0).q, robot.reference_coordinates + [0.3, 0.0])
+    with pytest.raises(ScenarioError, match=r"^reference\.posture: must be one of 'mid_range'"):
+        load_scenario(with_("reference.posture", "home"))
