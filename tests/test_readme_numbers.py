@@ -1,8 +1,8 @@
 """README's measured numbers come from code: scripts/readme_numbers.py checks them.
 
-The cheap claims (the ten-lines figure, Example 1's row) run here; the slow ones (Example 2,
-the friction table, the worked examples) are checked by ``python scripts/readme_numbers.py
---check`` in CI.
+Every claim runs here (about 15 s since the simulator was sped up): the ten-lines figure, both
+reproduced rows, the friction table, the computed-torque figure, the worked examples and the
+|s|/φ figures. ``python scripts/readme_numbers.py --check`` does the same by hand.
 """
 
 from __future__ import annotations
@@ -38,13 +38,11 @@ def test_every_claim_is_found_in_the_readme(numbers):
 
 
 @pytest.mark.slow
-def test_cheap_claims_match_a_fresh_run(numbers, capsys):
-    cheap = [c for c in numbers.CLAIMS if c.cheap]
-    assert {c.name for c in cheap} >= {"ten lines: largest error", "Example 1 row"}
-    code = numbers.run(cheap, write=False)
+def test_every_claim_matches_a_fresh_run(numbers, capsys):
+    code = numbers.run(list(numbers.CLAIMS), write=False)
     out = capsys.readouterr().out
     assert code == 0, out
-    assert out.count("ok ") == 5, out  # 1 + 4 numbers, each within one unit of its last digit
+    assert "OFF" not in out and out.count("ok ") >= 30, out
 
 
 def test_check_flags_a_stale_number_and_write_fixes_it(numbers, tmp_path, capsys):

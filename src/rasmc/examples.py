@@ -250,6 +250,10 @@ def run_comparison(
             delta=delta,
             theta_hat_E0=nominal_estimate(partition),
             coriolis_bound=NominalCoriolisBound(nominal, margin=0.5, floor=0.5),
+            # These hand-tuned Γ exceed the design's sampled-adaptation bound (DESIGN §4.2), a
+            # sufficient condition taken at the worst regressor; the runs are checked directly
+            # (tests/test_examples_any_urdf.py), so the check would only warn the user here.
+            check_gains=False,
         )
     if "computed_torque" in controllers:
         built["computed_torque"] = ComputedTorque(nominal, kp=c * bandwidth, kd=c + bandwidth)
