@@ -17,10 +17,10 @@ def _ruff(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_ruff_check_is_clean():
-    out = _ruff("check", "src", "tests", "benchmarks")
+    out = _ruff("check", "src", "tests", "benchmarks", "scripts")
     assert out.returncode == 0, out.stdout + out.stderr
 
 
 def test_ruff_format_is_clean():
-    out = _ruff("format", "--check", "src", "tests", "benchmarks")
+    out = _ruff("format", "--check", "src", "tests", "benchmarks", "scripts")
     assert out.returncode == 0, out.stdout + out.stderr
