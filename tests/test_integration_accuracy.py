@@ -148,3 +148,44 @@ def test_bad_integration_settings_are_refused(ur5):
         _run(ur5, ur5, duration=0.01, integrator="rk45")
     with pytest.raises(ConfigurationError, match="engine"):
         Plant(ur5, engine="bullet")
+
+
+class _SpringAndSine:
+    """d(t, q) = −K q + A sin(ω t + ϕ): reads both the stage's time and its position."""
+
+    nv = 2
+
+    def __call__(self, t, q, v):
+        return -3.0 * np.asarray(q) + np.array([2.0, 1.5]) * np.sin(30.0 * t + 0.4)
+
+    def to_dict(self):
+        return {"type": "spring_and_sine"}
+
+
+def _two_link_run(robot, plant_robot, duration, **kw):
+    ref = MinimumJerk([np.array([0.2, -0.3]), np.array([0.5, 0.1])], [0.0, duration])
+    ctrl = ComputedTorque(robot, kp=100.0, kd=20.0, include_friction=False)
+    plant = Plant(plant_robot, disturbance=_SpringAndSine())
+    return simulate(ctrl, plant, ref, duration, **kw)
+
+
+def test_imex_follows_a_time_and_position_dependent_disturbance_like_fine_rk4(two_link):
+    # The implicit scheme's explicit stages see d(t, q) at their own times (t and t + γh) and
+    # positions: a wrong stage time or position shows at 30 rad/s and K = 3 N·m/rad. Viscous
+    # friction only, so fine RK4 is a reference without sign changes.
+    plant_robot = two_link.with_friction(damping=[0.6, 0.4], friction=[0.0, 0.0])
+    fine = _two_link_run(two_link, plant_robot, 0.5, integrator="rk4", substeps=20)
+    imex = _two_link_run(two_link, plant_robot, 0.5, integrator="imex", substeps=2)
+    assert imex.scenario["integrator"] == "imex"
+    # Second order at h = 0.5 ms: 1.1e-6 rad; a stage at the wrong time gives >= 1.4e-4.
+    assert _max_dq(imex, fine) <= 1e-5
+
+
+def test_imex_without_damping_is_rk4(two_link):
+    # With no viscous term there is nothing to treat implicitly: the step is RK4's, at the
+    # same stage times (the disturbance reads t).
+    plant_robot = two_link.with_friction(damping=[0.0, 0.0], friction=[0.0, 0.0])
+    runs = [
+        _two_link_run(two_link, plant_robot, 0.3, integrator=i, substeps=3) for i in ("imex", "rk4")
+    ]
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
