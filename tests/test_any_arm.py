@@ -63,26 +63,22 @@ def test_six_arms_track_with_designed_gains(robot):
     assert run.metrics["design"]["ok"]
 
 
-# Every fixed-base robot of example-robot-data with at most 8 DoF (after its gripper is
-# locked), apart from the six arms above. The others are hands and torsos of 12 to 101 DoF
-# (alex_*, allegro_*, baxter, tiago*, ...), whose base parameters alone take seconds each.
-OTHER_FIXED_BASE = [
-    "asr_twodof",
-    "bravo7_gripper",
-    "bravo7_no_ee",
-    "double_pendulum",
-    "double_pendulum_continuous",
-    "double_pendulum_simple",
-    "finger_edu",
-    "panda_collision",
-    "talos_arm",
-    "ur3_gripper",
-    "ur3_limited",
-    "ur5",
-    "ur5_gripper",
-    "ur5_limited",
-    "ur10_limited",
-]
+def _fixed_base_robots() -> list[str]:
+    """Every robot of example-robot-data whose loader has no free flyer, as `rasmc robots`."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    return sorted(n for n, loader in ROBOTS.items() if not getattr(loader, "free_flyer", False))
+
+
+# Every fixed-base robot of example-robot-data apart from the six arms above: arms, the hands
+# and torsos (alex_*, allegro_*, baxter, tiago*), pendulums. The list is read from
+# example-robot-data itself, so a robot it adds is in the test.
+OTHER_FIXED_BASE = [n for n in _fixed_base_robots() if n not in SIX_ARMS]
+
+
+def test_the_robot_list_is_every_fixed_base_robot():
+    assert len(OTHER_FIXED_BASE) >= 25 and {"tiago_dual", "baxter", "ur5"} <= set(OTHER_FIXED_BASE)
+    assert not set(OTHER_FIXED_BASE) & {"talos", "anymal", "go1", "solo12"}  # floating bases
 
 
 @pytest.mark.slow
