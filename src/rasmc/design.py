@@ -521,14 +521,11 @@ def design(
         g = 1.0 / np.maximum(diag, floor)
         if pinned.any():  # viscous friction of a damped joint: held at its nominal value
             g[pinned] = PINNED_GAMMA * (g[~pinned].min() if (~pinned).any() else g.min())
-        lam_max, t_max = 0.0, 0.0
-        sq = np.sqrt(g)
-        for k, (*_, Y_E, _, Y_off) in enumerate(rows):
-            for Y in (Y_E, Y_off):
-                Z = (Y * sq) * np.sqrt(Dinv)[:, None]
-                ev = float(np.linalg.eigvalsh(Z @ Z.T).max()) if Z.size else 0.0  # nv x nv
-                if ev > lam_max:
-                    lam_max, t_max = ev, float(ts[k])
+        lam_max, t_max = _adaptation_rate(
+            np.sqrt(g),
+            slope_adapt,
+            ((ts[k], Y) for k, (*_, Y_E, _, Y_off) in enumerate(rows) for Y in (Y_E, Y_off)),
+        )
         scale = adaptation_fraction / (T * lam_max) if lam_max > 0 else 1.0
         gamma = g * scale
         limits.append(
@@ -604,6 +601,22 @@ def design(
     )
 
 
+def _adaptation_rate(gamma_half, slope, samples) -> tuple[float, float]:
+    """``max λ_max(D^-½ Y Γ Yᵀ D^-½)`` over ``samples`` of ``(t, Y_E)``, and its time.
+
+    ``gamma_half`` is ``Γ^½``: a vector for a diagonal ``Γ``, else a matrix; ``D`` is the
+    layer slope. ``T`` times this rate is the bound of the sampled adaptation (§4.2).
+    """
+    scale = 1.0 / np.sqrt(slope)[:, None]
+    lam, t_at = 0.0, 0.0
+    for t, Y in samples:
+        Z = (Y * gamma_half if np.ndim(gamma_half) == 1 else Y @ gamma_half) * scale
+        ev = float(np.linalg.eigvalsh(Z @ Z.T).max()) if Z.size else 0.0  # nv x nv
+        if ev > lam:
+            lam, t_at = ev, float(t)
+    return lam, t_at
+
+
 def check_gains(
     partition: Partition,
     *,
@@ -675,15 +688,10 @@ def check_gains(
             )
         L = partition.n_estimated
         if L:
-            G = gamma_matrix(gamma, L)
-            w, V = np.linalg.eigh(G)
-            Gh = (V * np.sqrt(w)) @ V.T
-            lam_max, t_max = 0.0, 0.0
-            for k, (_, _, Y_E, _) in enumerate(rows):
-                Z = (Y_E @ Gh) / np.sqrt(slope)[:, None]
-                ev = float(np.linalg.eigvalsh(Z @ Z.T).max())
-                if ev > lam_max:
-                    lam_max, t_max = ev, float(ts[k])
+            w, V = np.linalg.eigh(gamma_matrix(gamma, L))
+            lam_max, t_max = _adaptation_rate(
+                (V * np.sqrt(w)) @ V.T, slope, ((ts[k], row[2]) for k, row in enumerate(rows))
+            )
             limits.append(
                 Limit(
                     "sampled adaptation",
