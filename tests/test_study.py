@@ -414,3 +414,17 @@ def test_progress_line_counts_runs_failures_and_eta():
     text = stream.getvalue()
     assert "2/4 runs, 0 failed" in text and "3/4 runs, 1 failed" in text and "ETA" in text
     assert text.endswith("\n")
+
+
+def test_cli_default_out_folder_stays_under_out(tmp_path, monkeypatch, capsys):
+    # A study named with separators and '..' writes under out/, as `rasmc run` does.
+    monkeypatch.chdir(tmp_path)
+    study = {
+        "study": {"name": "../../escape", "scenario": "paper_example1", "set": SHORT},
+        "axis": [{"key": "controller.c", "values": [2.0]}],
+    }
+    path = write_toml(tmp_path / "s.toml", study)
+    assert main(["study", str(path), "--workers", "1"]) == 0
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["escape"]
+    assert (tmp_path / "out" / "escape" / "table.parquet").is_file()
+    assert not (tmp_path.parent.parent / "escape").exists()

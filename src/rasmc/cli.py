@@ -593,7 +593,9 @@ def _cmd_study(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     study = load_study(args.file)
     plan_study(study)  # refuse a bad study (key paths, controllers) before saying anything
-    out = Path(args.out) if args.out else Path("out") / study.study.name
+    from rasmc.results import safe_folder_name
+
+    out = Path(args.out) if args.out else Path("out") / safe_folder_name(study.study.name)
     wanted = args.progress if args.progress is not None else sys.stderr.isatty()
     _say(args, f"Study {study.study.name!r} -> {out}")
     try:
