@@ -52,10 +52,29 @@ def xarm7():
 
 
 def test_ur5_default_within_contract_of_fine_rk4(ur5):
-    default = _run(ur5, ur5)
-    assert default.scenario["integrator"] == "rk4" and default.scenario["substeps"] == 1
+    default = _run(ur5, ur5)  # no friction: the midpoint rule, one step a period
+    assert default.scenario["integrator"] == "rk2" and default.scenario["substeps"] == 1
     fine = _run(ur5, ur5, **FINE)
     assert _max_dq(default, fine) <= CONTRACT
+
+
+def test_rk2_is_second_order(ur5):
+    """Halving the step divides the midpoint rule's error by ~4 (UR5, smooth plant)."""
+    fine = _run(ur5, ur5, duration=0.5, integrator="rk4", substeps=20)
+    errs = [
+        _max_dq(_run(ur5, ur5, duration=0.5, integrator="rk2", substeps=n), fine)
+        for n in (1, 2, 4)
+    ]
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    assert all(3.0 < r < 5.5 for r in ratios), (errs, ratios)
+
+
+def test_sgn_friction_takes_rk4_and_smoothed_friction_rk2(two_link):
+    # Where a velocity grazes zero, the sgn model's branch follows the step's error; the
+    # paper's Example 1 leaves the fine reference's branch at t = 1.52 s with RK2.
+    rough = two_link.with_friction(damping=[0.1, 0.1], friction=[0.5, 0.5])
+    assert plant_steps(Plant(rough), 1e-3)[:2] == ("rk4", 1)
+    assert plant_steps(Plant(rough, coulomb_smoothing=0.05), 1e-3)[:2] == ("rk2", 1)
 
 
 def _run_plant(robot, plant, duration=1.0, **kwargs):
@@ -138,7 +157,7 @@ def test_damping_rate_of_a_pendulum_is_d_over_inertia():
     robot = rasmc.Robot.from_urdf(urdf)
     assert damping_rate(robot) == pytest.approx(d / (izz + m * arm * arm), rel=1e-12)
     method, n, _ = plant_steps(Plant(robot), 1e-3)
-    assert (method, n) == ("rk4", 1)
+    assert (method, n) == ("rk2", 1)  # T λ = 0.006: slow, no Coulomb friction
 
 
 def test_bad_integration_settings_are_refused(ur5):

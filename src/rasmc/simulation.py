@@ -64,6 +64,13 @@ CHATTER_WINDOW = 0.01
 CHATTER_REFINEMENT = 10
 #: Plant steps per control period of the implicit-damping integrator ("auto" on stiff plants).
 IMEX_SUBSTEPS = 4
+#: ``"auto"`` integrates with the midpoint rule (RK2), one step per control period ``T``,
+#: while ``T λ`` (the plant's fastest viscous rate times ``T``) is at most this and the plant
+#: has no ``sgn`` Coulomb friction (where a velocity grazes zero, the sgn model's branch
+#: follows the step's error: RK4 keeps the paper's examples on the fine reference's branch,
+#: RK2 does not). Its error on UR5 and Panda (smoothed friction) is 0.5–12 % of the 1e-4 rad
+#: contract (tests/test_integration_accuracy.py).
+RK2_MAX_RATE = 0.5
 #: MuJoCo steps per control period (engine="mujoco", substeps not given).
 MUJOCO_SUBSTEPS = 10
 
@@ -290,6 +297,30 @@ class _Dynamics:
         h6 = h / 6.0
         return q + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
 
+    def rk2(self, t, q, v, tau, h):
+        """The explicit midpoint rule: second order, two ABA calls a step."""
+        if self.lean:
+            return self._rk2_lean(q, v, tau, h)
+        hh = 0.5 * h
+        a1 = self.accel(t, q, v, tau)
+        v_mid = v + hh * a1
+        a2 = self.accel(t + hh, self.integrate(q, hh * v), v_mid, tau)
+        return self.integrate(q, h * v_mid), v + h * a2
+
+    def _rk2_lean(self, q, v, tau, h):
+        """:meth:`rk2` for a vector configuration space and no disturbance."""
+        m, d, aba, hh = self.model, self.data, pin.aba, 0.5 * h
+        if self.has_viscous or self.has_coulomb:
+            D, X, sign = self.damping, self.coulomb, np.sign
+            a1 = aba(m, d, q, v, tau - D * v - X * sign(v))
+            v_mid = v + hh * a1
+            a2 = aba(m, d, q + hh * v, v_mid, tau - D * v_mid - X * sign(v_mid))
+        else:
+            a1 = aba(m, d, q, v, tau)
+            v_mid = v + hh * a1
+            a2 = aba(m, d, q + hh * v, v_mid, tau)
+        return q + h * v_mid, v + h * a2
+
     def _solver(self, h: float):
         """``x ↦ (M(q) + γ h D)⁻¹ x``: ABA at zero velocity on a model copy.
 
@@ -331,11 +362,27 @@ class _Dynamics:
             return self.rk4(t, q, v, tau, h)
         if integrator == "imex":
             return self.imex(t, q, v, tau, h)
+        if integrator == "rk2":
+            return self.rk2(t, q, v, tau, h)
         a = self.accel(t, q, v, tau)
         if integrator == "euler":
             return self.integrate(q, h * v), v + h * a
         v_new = v + h * a  # semi-implicit (symplectic) Euler
         return self.integrate(q, h * v_new), v_new
+
+    def stepper(self, integrator: str):
+        """``(q, v, τ, h) ↦ (q, v)`` for one step, or ``None`` (the step needs ``t``).
+
+        The simulator calls it directly where no step is refined (no Coulomb sign changes
+        to locate): the lean explicit schemes, or :meth:`step` with a constant time.
+        """
+        if self.lean and integrator == "rk2":
+            return self._rk2_lean
+        if self.lean and integrator == "rk4":
+            return self._rk4_lean
+        if self.no_disturbance:  # time-invariant: any t will do
+            return lambda q, v, tau, h: self.step(integrator, 0.0, q, v, tau, h)
+        return None
 
     def crossings(self, v0, v1) -> np.ndarray:
         """Joints with Coulomb friction whose velocity may have changed sign in a step.
@@ -408,15 +455,23 @@ def plant_steps(
 ) -> tuple[str, int, float]:
     """The plant's integration for one control period: ``(method, substeps, λ)``.
 
-    ``"auto"`` chooses from the plant (see :func:`simulate`): RK4 with
-    ``max(1, ⌈T λ⌉)`` steps while ``T λ ≤ 4`` (``λ`` from :func:`damping_rate`), otherwise the
-    implicit-damping ARS(2,2,2) with :data:`IMEX_SUBSTEPS` steps. Given ``substeps`` are kept.
+    ``"auto"`` chooses from the plant (see :func:`simulate`): the midpoint rule (RK2), one
+    step per period, while ``T λ ≤`` :data:`RK2_MAX_RATE` (``λ`` from :func:`damping_rate`)
+    and the plant has no ``sgn`` Coulomb friction; RK4 with ``⌈T λ⌉`` steps while
+    ``T λ ≤ 4``; otherwise the implicit-damping ARS(2,2,2) with :data:`IMEX_SUBSTEPS` steps.
+    Given ``substeps`` are kept.
     """
     lam = max(damping_rate(r) for r in (plant.robot, *(ev.robot for ev in plant.events)))
+    rate = control_period * lam
+    robots = (plant.robot, *(ev.robot for ev in plant.events))
+    sgn = not plant.coulomb_smoothing and any(np.any(np.asarray(r.model.friction)) for r in robots)
     if integrator == "auto":
-        integrator = "rk4" if control_period * lam <= 4.0 else "imex"
+        smooth = rate <= RK2_MAX_RATE and not sgn
+        integrator = "rk2" if smooth else "rk4" if rate <= 4.0 else "imex"
     if substeps is None:
-        if integrator == "rk4":
+        if integrator == "rk2":
+            substeps = max(1, math.ceil(rate / RK2_MAX_RATE - 1e-9))
+        elif integrator == "rk4":
             substeps = max(1, math.ceil(control_period * lam - 1e-9))
         elif integrator == "imex":
             substeps = IMEX_SUBSTEPS
@@ -501,12 +556,16 @@ def simulate(
     two instants the plant is smooth except where a joint with Coulomb friction changes
     the sign of its velocity. ``integrator="auto"`` (default) chooses from the plant:
 
-    - RK4 (fourth order) when the plant's fastest viscous rate ``λ`` (:func:`damping_rate`)
-      allows it: ``max(1, ⌈T λ⌉)`` steps per period ``T`` while ``T λ ≤ 4``;
+    - the midpoint rule (``"rk2"``, second order, two ABA calls) at one step per period
+      ``T`` on a plant without ``sgn`` Coulomb friction whose fastest viscous rate ``λ``
+      (:func:`damping_rate`) is slow, ``T λ ≤`` :data:`RK2_MAX_RATE` (UR5: 5e-7 rad from
+      the fine reference over 4 s);
+    - RK4 (fourth order) where the plant has ``sgn`` friction, or ``λ`` is faster:
+      ``max(1, ⌈T λ⌉)`` steps per period while ``T λ ≤ 4``;
     - otherwise ``"imex"``: ARS(2,2,2), second order, with the viscous damping implicit
       (``(M + γ h D)`` solved by ABA on a model whose armature carries ``γ h D``), stable
       whatever the damping, :data:`IMEX_SUBSTEPS` steps per period;
-    - in both, a step in which a Coulomb joint's velocity changes sign is halved,
+    - in all three, a step in which a Coulomb joint's velocity changes sign is halved,
       recursively, ``crossing_depth`` times (default :data:`CROSSING_DEPTH`): the jump of
       ``ξ sgn(v)`` then costs ``O(h / 2^depth)`` instead of ``O(h)``.
 
@@ -525,7 +584,7 @@ def simulate(
         v0: Initial velocity ``(nv,)``. Default: the reference velocity at ``t = 0``.
         control_period: Sampling period of the digital controller [s] (1 kHz default).
         substeps: Plant steps per control period (default: chosen from the plant).
-        integrator: ``"auto"`` (default), ``"rk4"``, ``"imex"``, ``"euler"`` or
+        integrator: ``"auto"`` (default), ``"rk4"``, ``"rk2"``, ``"imex"``, ``"euler"`` or
             ``"semi_implicit_euler"``.
         crossing_depth: Halvings of a step across a Coulomb sign change (default
             :data:`CROSSING_DEPTH` for ``"auto"`` and ``"imex"``, 0 otherwise).
@@ -580,7 +639,7 @@ def simulate(
         integrator, substeps = "mujoco_implicitfast", MUJOCO_SUBSTEPS if given is None else given
     if crossing_depth is None:
         crossing_depth = CROSSING_DEPTH if requested in ("auto", "imex") else 0
-    depth = int(crossing_depth) if integrator in ("rk4", "imex") else 0
+    depth = int(crossing_depth) if integrator in ("rk4", "rk2", "imex") else 0
     nq, nv = true0.nq, true0.nv
     n_steps = int(round(duration / control_period))
     N = n_steps + 1
@@ -751,6 +810,12 @@ def simulate(
         log["theta_hat"],
     )
     controller.reset()
+    # The compiled step of the paper's law (rasmc.controllers._kernel), where it applies:
+    # τ and the logged rows come from its work array, without a ControlStep per step.
+    fast = controller._fast_step() if hasattr(controller, "_fast_step") else None
+    if fast is not None:
+        fast_step, W, theta_view = fast
+        W_e, W_ed, W_S, W_tau, W_k = W[0], W[1], W[2], W[3], W[4]
     wall0 = _time.perf_counter()
     report_every = max(1, N // 100)
     k = 0
@@ -764,6 +829,10 @@ def simulate(
                     label = next((ev.label for ev in plant.events if ev.robot is robot_now), "")
                     events_log.append({"t": t, "type": "model_change", "label": label})
                 dyn = dynamics_of(robot_now)
+                # One call per plant step where nothing needs refining (no Coulomb friction).
+                plain = (
+                    None if use_mujoco or (depth and dyn.has_coulomb) else dyn.stepper(integrator)
+                )
             # Measurement (what the controller sees).
             if noisy:
                 q_meas = pin.integrate(true0.model, q, plant.noise_q * rng.standard_normal(nv))
@@ -771,11 +840,22 @@ def simulate(
                 log_qm[k], log_vm[k] = q_meas, v_meas
             else:
                 q_meas, v_meas = q, v
-            tau = np.asarray(
-                controller.compute_torque(t, q_meas.copy(), v_meas.copy(), Qd[k], Vd[k], Ad[k]),
-                float,
-            )
-            if tau.shape != (nv,) or not np.isfinite(tau).all():
+            if fast is not None:
+                tau = fast_step(t, q_meas, v_meas, Qd[k], Vd[k], Ad[k])
+                ok = tau is not None
+                if ok:
+                    log_e[k], log_ed[k], log_S[k], log_k[k] = W_e, W_ed, W_S, W_k
+                    if L:
+                        log_th[k] = theta_view
+                else:
+                    tau = W_tau
+            else:
+                tau = np.asarray(
+                    controller.compute_torque(t, q_meas.copy(), v_meas.copy(), Qd[k], Vd[k], Ad[k]),
+                    float,
+                )
+                ok = tau.shape == (nv,) and np.isfinite(tau).all()
+            if not ok:
                 if tau.shape == (nv,):
                     pairs = zip(true0.dof_names, tau, strict=True)
                     bad = [n for n, x in pairs if not np.isfinite(x)]
@@ -792,22 +872,26 @@ def simulate(
             tau_app = np.minimum(np.maximum(tau, -bound), bound) if any_clip else tau
             log_q[k], log_v[k] = q, v
             log_tau[k], log_app[k] = tau, tau_app
-            step = controller.last_step
-            if step is not None:
-                log_e[k], log_ed[k], log_S[k], log_k[k] = step.e, step.e_dot, step.S, step.gain
-                if L:
-                    log_th[k] = step.theta_hat
+            if fast is None:
+                step = controller.last_step
+                if step is not None:
+                    log_e[k], log_ed[k], log_S[k], log_k[k] = step.e, step.e_dot, step.S, step.gain
+                    if L:
+                        log_th[k] = step.theta_hat
             if k == N - 1:
                 break
             if use_mujoco:
                 # MuJoCo steps in C: the disturbance is sampled at t_k and held (ZOH).
                 d_k = None if no_disturbance else plant.disturbance(t, true0.coordinates(q), v)
                 q, v = dyn.advance(q, v, tau_app if d_k is None else tau_app + d_k, substeps)
+            elif plain is not None:
+                for _ in range(substeps):
+                    q, v = plain(q, v, tau_app, h)
             else:
                 dyn.budget = CROSSING_BUDGET
                 # A joint held by sgn friction: finer steps shrink its chatter (~h ξ/M). Not
                 # on the implicit scheme: where damping is stiff, the chatter is ~ξ/d whatever h.
-                if depth and integrator == "rk4" and dyn.chattering(t):
+                if depth and integrator in ("rk4", "rk2") and dyn.chattering(t):
                     n_k = substeps * CHATTER_REFINEMENT
                     h_k = control_period / n_k
                 else:

@@ -37,6 +37,14 @@ class CoriolisBound(ABC):
         """JSON-serialisable description."""
         return {"type": type(self).__name__}
 
+    def velocity_tensor(self) -> np.ndarray | None:
+        """``B`` (nv, nv, nv) if the bound is ``F_ij = |Σ_l B_ijl v_l|``, else ``None``.
+
+        The compiled step of :class:`~rasmc.controllers.RobustAdaptiveSMC` evaluates such a
+        bound itself; any other bound is called from Python at each step.
+        """
+        return None
+
 
 class PaperTwoLinkCoriolisBound(CoriolisBound):
     """The paper's bound for the two-link arm (Section V), ``η̄ = 1`` there.
@@ -55,6 +63,13 @@ class PaperTwoLinkCoriolisBound(CoriolisBound):
     def __call__(self, q, v):
         e = self.eta_bar
         return np.array([[e * abs(v[1]), e * abs(v[0] + v[1])], [e * abs(v[0]), 0.0]])
+
+    def velocity_tensor(self) -> np.ndarray | None:
+        if type(self).__call__ is not PaperTwoLinkCoriolisBound.__call__:
+            return None  # a subclass with its own formula
+        B = np.zeros((2, 2, 2))
+        B[0, 0, 1] = B[0, 1, 0] = B[0, 1, 1] = B[1, 0, 0] = self.eta_bar
+        return B
 
     def to_dict(self) -> dict:
         return {"type": type(self).__name__, "eta_bar": self.eta_bar}

@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from rasmc._validation import as_vector
 from rasmc.controllers.adaptive import AdaptiveController
@@ -29,6 +30,7 @@ from rasmc.controllers.base import ControlStep
 from rasmc.controllers.bounds import CoriolisBound, DisturbanceBound, NominalCoriolisBound
 from rasmc.exceptions import ConfigurationError, ShapeError
 from rasmc.parameters import Partition
+from rasmc.regressor import Regressor
 
 __all__ = ["RobustAdaptiveSMC", "sat"]
 
@@ -139,6 +141,7 @@ class RobustAdaptiveSMC(AdaptiveController):
                 f"The disturbance bound is for {self.disturbance_bound.nv} joints; "
                 f"the robot has {n}."
             )
+        self._reg_data = robot.model.createData()  # the compiled step's regressor calls
         self.gain_limits = []
         if self.design is None and check_gains and self.phi is not None:
             from rasmc.design import check_gains as _check
@@ -164,6 +167,19 @@ class RobustAdaptiveSMC(AdaptiveController):
     # ---------------------------------------------------------------- the law
     def compute_torque(self, t, q, v, q_d, v_d, a_d):
         """The torque of eq. (10)/(23) at ``t``; also advances ``θ̂_E`` (forward Euler)."""
+        plan = self._plan if self._plan is not None else self._make_plan()
+        if not plan:
+            return self._compute_numpy(t, q, v, q_d, v_d, a_d)
+        q = np.asarray(q, float)
+        v = np.asarray(v, float)
+        if q.shape != (self.robot.nq,) or v.shape != (self.robot.nv,):
+            self._errors(q, v, q_d, v_d)  # raises the ShapeError
+        q_d, v_d, a_d = (np.asarray(x, float) for x in (q_d, v_d, a_d))
+        tau = self._step(t, q, v, q_d, v_d, a_d)
+        return (self._plan[2][3] if tau is None else tau).copy()
+
+    def _compute_numpy(self, t, q, v, q_d, v_d, a_d):
+        """The law in numpy, one call per term: the reference for the compiled step."""
         theta_E = self._advance(t)
         e, e_dot = self._errors(q, v, q_d, v_d)
         c = self.c
@@ -191,6 +207,176 @@ class RobustAdaptiveSMC(AdaptiveController):
         self._set_rate(Y_E, S_adapt)  # eq. (12) / (25)
         self.last_step = ControlStep(tau, e, e_dot, S, theta_E.copy(), k)
         return tau
+
+    # ------------------------------------------------------- the compiled step
+    def reset(self) -> None:
+        super().reset()
+        self._plan = None  # chosen at the first step after a reset (:meth:`_make_plan`)
+        self._fresh = False
+
+    @property
+    def last_step(self) -> ControlStep | None:
+        """What the last step computed (built on demand after a compiled step)."""
+        if self._fresh:
+            W, L = self._plan[2], self.partition.n_estimated
+            theta = self._plan[4][0, :L].copy()
+            W = W.copy()
+            return ControlStep(W[3], W[0], W[1], W[2], theta, W[4])
+        return self._last_step
+
+    @last_step.setter
+    def last_step(self, value: ControlStep | None) -> None:
+        self._last_step = value
+        self._fresh = False
+
+    def _fast_step(self):
+        """``(step, W, θ̂_E)`` of the compiled step for the simulator's loop, or ``None``.
+
+        ``step(t, q, v, q_d, v_d, a_d)`` returns ``τ`` as a view of row 3 of the work array
+        ``W`` (rows: ``e, ė, S, τ, k``, …), valid until the next step; ``θ̂_E`` is a view of
+        the estimate used. ``None`` where a subclass changes the law (the numpy law runs).
+        """
+        plan = self._plan if self._plan is not None else self._make_plan()
+        if not plan or type(self).compute_torque is not RobustAdaptiveSMC.compute_torque:
+            return None
+        return self._step, plan[2], plan[4][0, : self.partition.n_estimated]
+
+    def _make_plan(self):
+        """Everything the compiled step needs, or ``False`` to use the numpy law.
+
+        The numpy law is kept where numba is missing (or ``RASMC_JIT=0``) and where a
+        subclass overrides a part of the law, or the disturbance bound is a subclass
+        (the compiled step would not see the override).
+        """
+        from rasmc.controllers import _kernel
+        from rasmc.controllers.adaptive import AdaptiveController
+        from rasmc.controllers.base import Controller
+        from rasmc.controllers.bounds import DisturbanceBound, ZeroCoriolisBound
+
+        jit = _kernel.kernels()
+        cls, base = type(self), RobustAdaptiveSMC
+        own = ("_compute_numpy", "_disturbance_term")
+        inherited = {"_advance": AdaptiveController, "_set_rate": AdaptiveController}
+        inherited["_errors"] = Controller
+        db = self.disturbance_bound
+        partition = self.partition
+        regressor = partition.parameterization.regressor
+        if (
+            jit is None
+            or any(getattr(cls, n) is not getattr(base, n) for n in own)
+            or any(getattr(cls, n) is not getattr(k, n) for n, k in inherited.items())
+            or type(db).__call__ is not DisturbanceBound.__call__
+            or type(db).at is not DisturbanceBound.at
+            or type(partition)._evaluate_joint is not Partition._evaluate_joint
+            or type(regressor)._evaluate_into is not Regressor._evaluate_into
+        ):
+            self._plan = False
+            return False
+        robot, nv, L = self.robot, self.robot.nv, partition.n_estimated
+        m = L + partition.n_robust
+        # The column map P (p × m) by columns: pointers, then full-parameter indices.
+        if partition._sel is not None:
+            ptr, idx, val = np.arange(m + 1), np.asarray(partition._sel), np.ones(m)
+        else:
+            P = partition._P
+            cols = [np.flatnonzero(P[:, j]) for j in range(m)]
+            ptr = np.concatenate(([0], np.cumsum([len(c) for c in cols])))
+            idx = np.concatenate(cols) if cols else np.zeros(0, int)
+            val = np.concatenate([P[c, j] for j, c in enumerate(cols)]) if cols else np.zeros(0)
+        Pi = np.ascontiguousarray(np.concatenate((ptr, idx)), dtype=np.int64)
+        Pv = np.ascontiguousarray(val, dtype=float)
+        W = np.zeros((8, nv))
+        J = np.zeros((8, nv))
+        J[0], J[2] = self.c, self.delta
+        J[1] = 1.0 if self.phi is None else self.phi
+        TH = np.zeros((4, max(m, 1)))[:, :m]
+        TH = np.ascontiguousarray(TH)
+        TH[0, :L], TH[0, L:], TH[3, L:] = self._theta_hat, self.theta_hat_R, self.A
+        self._theta_hat, self._rate = TH[0, :L], TH[1, :L]  # the estimate lives in TH now
+        g = self.gamma
+        flags = (_kernel.FLAG_BOUNDARY if self.phi is not None else 0) | (
+            _kernel.FLAG_ADAPT if self.adapt else 0
+        )
+        if np.array_equal(g, np.diag(np.diagonal(g))):
+            flags |= _kernel.FLAG_GAMMA_DIAG
+        bound = self.coriolis_bound
+        tensor = bound.velocity_tensor() if hasattr(bound, "velocity_tensor") else None
+        if type(bound) is ZeroCoriolisBound:
+            kind = 0
+        elif isinstance(bound, NominalCoriolisBound) and (
+            type(bound).__call__ is NominalCoriolisBound.__call__
+        ):
+            kind = 1
+            J[6], J[7] = 1.0 + bound.margin, bound.floor
+        elif tensor is not None:
+            kind = 2
+        else:
+            kind = 3
+        flags |= kind << _kernel.CORIOLIS_SHIFT
+        Bt = np.zeros((0, 0, 0)) if tensor is None else np.ascontiguousarray(tensor, float)
+        segments = [(float(t0), *ds) for t0, ds in zip(db.times, db.values, strict=True)]
+        self._segment = -1
+        plan = (
+            jit,
+            regressor.n_rigid,
+            W,
+            J,
+            TH,
+            np.ascontiguousarray(g, float),
+            Pi,
+            Pv,
+            np.zeros((nv, m)),
+            L,
+            flags,
+            kind,
+            np.zeros((nv, nv)),
+            Bt,
+            segments,
+            robot.has_continuous_joints,
+            np.zeros(nv),
+        )
+        self._plan = plan
+        return plan
+
+    def _set_segment(self, t: float) -> None:
+        """Rows 3–5 of ``J``: the disturbance bound's ``(d¹, d², d³)`` in force at ``t``."""
+        segments, J = self._plan[14], self._plan[3]
+        k = max(int(np.searchsorted([s[0] for s in segments], t, side="right")) - 1, 0)
+        self._segment = k
+        J[3], J[4], J[5] = segments[k][1:]
+        nxt = segments[k + 1][0] if k + 1 < len(segments) else np.inf
+        self._segment_span = (segments[k][0] if k else -np.inf, nxt)
+
+    def _step(self, t, q, v, q_d, v_d, a_d):
+        """The compiled law at ``t`` (arrays of the right shapes).
+
+        Returns ``τ`` as a view of ``W`` (row 3), or ``None`` if it is not finite.
+        """
+        (jit, nr, W, J, TH, G, Pi, Pv, Y, L, flags, kind, C0, Bt, _, cont, zero) = self._plan
+        if self._segment < 0 or not (self._segment_span[0] <= t < self._segment_span[1]):
+            self._set_segment(t)
+        t_prev = self._t_prev
+        dt = 0.0 if t_prev is None else t - t_prev
+        self._t_prev = t
+        robot = self.robot
+        if cont:
+            e = robot.difference(robot.configuration(q_d), q)
+            jit[0](e, v, zero, v_d, a_d, J[0], W)
+            qc = robot.coordinates(q)
+        else:
+            jit[0](q, v, q_d, v_d, a_d, J[0], W)
+            qc = q
+        model = robot.model
+        Yr = pin.computeJointTorqueRegressor(model, self._reg_data, q, v, W[5])
+        if kind == 1:
+            C = pin.computeCoriolisMatrix(model, self.coriolis_bound._data, q, v)
+        elif kind == 3:
+            C = np.ascontiguousarray(self.coriolis_bound(q, v), float)
+        else:
+            C = C0
+        finite = jit[1](Yr, C, Bt, v, qc, W, J, TH, G, Pi, Pv, Y, L, nr, dt, flags)
+        self._fresh = True
+        return W[3] if finite else None
 
     def _disturbance_term(self, t, q, v) -> np.ndarray:
         """``d¹ + d²|q| + d³|q̇|`` of eq. (9) (just ``d¹`` when ``d² = d³ = 0`` always)."""
