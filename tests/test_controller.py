@@ -428,6 +428,7 @@ def test_rk4_order_on_uncontrolled_swing(two_link):
             v0=[0.0, 0.0],
             control_period=0.05,
             substeps=substeps,
+            integrator="rk4",
         )
         return np.concatenate([r.q[-1], r.v[-1]])
 

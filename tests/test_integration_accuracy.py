@@ -62,8 +62,7 @@ def test_rk2_is_second_order(ur5):
     """Halving the step divides the midpoint rule's error by ~4 (UR5, smooth plant)."""
     fine = _run(ur5, ur5, duration=0.5, integrator="rk4", substeps=20)
     errs = [
-        _max_dq(_run(ur5, ur5, duration=0.5, integrator="rk2", substeps=n), fine)
-        for n in (1, 2, 4)
+        _max_dq(_run(ur5, ur5, duration=0.5, integrator="rk2", substeps=n), fine) for n in (1, 2, 4)
     ]
     ratios = [errs[0] / errs[1], errs[1] / errs[2]]
     assert all(3.0 < r < 5.5 for r in ratios), (errs, ratios)

@@ -246,6 +246,16 @@ class _Dynamics:
         #: Steps that :meth:`advance` may still refine in this control period.
         self.budget = CROSSING_BUDGET
         self.last_crossing = np.full(robot.nv, -np.inf)  # time of each joint's last change
+        self._last_any = -np.inf  # max(last_crossing)
+        # The compiled arithmetic between ABA calls (rasmc._plant_kernel), on lean plants.
+        self._jit = None
+        if self.lean:
+            from rasmc._plant_kernel import kernel
+
+            self._jit = kernel()
+        self._S = np.zeros((8, robot.nv))
+        self._S0, self._S1, self._S2 = self._S[0], self._S[1], self._S[2]
+        self._maybe = True  # whether the last step may hold a Coulomb sign change
 
     def coords(self, q):
         return pin.difference(self.model, self.q0, q) if self.continuous else q
@@ -286,6 +296,20 @@ class _Dynamics:
     def _rk4_lean(self, q, v, tau, h):
         """:meth:`rk4` inlined for a vector configuration space and no disturbance."""
         m, d, D, X, aba, sign = self.model, self.data, self.damping, self.coulomb, pin.aba, np.sign
+        f = self._jit
+        if f is not None:
+            S, S0, S1, S2 = self._S, self._S0, self._S1, self._S2
+            q_new, v_new = np.empty_like(v), np.empty_like(v)
+            f(0, q, v, v, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m, d, q, v, S2)
+            f(1, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m, d, S0, S1, S2)
+            f(2, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m, d, S0, S1, S2)
+            f(3, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m, d, S0, S1, S2)
+            self._maybe = f(4, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            return q_new, v_new
         hh = 0.5 * h
         a1 = aba(m, d, q, v, tau - D * v - X * sign(v))
         v2 = v + hh * a1
@@ -310,6 +334,16 @@ class _Dynamics:
     def _rk2_lean(self, q, v, tau, h):
         """:meth:`rk2` for a vector configuration space and no disturbance."""
         m, d, aba, hh = self.model, self.data, pin.aba, 0.5 * h
+        f = self._jit
+        if f is not None:
+            D, X, S, S0, S1, S2 = self.damping, self.coulomb, self._S, self._S0, self._S1, self._S2
+            q_new, v_new = np.empty_like(v), np.empty_like(v)
+            f(10, q, v, v, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m, d, q, v, S2)
+            f(11, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m, d, S0, S1, S2)
+            self._maybe = f(12, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            return q_new, v_new
         if self.has_viscous or self.has_coulomb:
             D, X, sign = self.damping, self.coulomb, np.sign
             a1 = aba(m, d, q, v, tau - D * v - X * sign(v))
@@ -346,6 +380,21 @@ class _Dynamics:
         g, dlt = _ARS_G, _ARS_D
         model, data = self._solver(h)
         z, D = self._zero_v, self.damping
+        f = self._jit
+        if f is not None:  # the same stages, the arithmetic compiled
+            m0, d0, aba, X = self.model, self.data, pin.aba, self.coulomb
+            S, S0, S1, S2 = self._S, self._S0, self._S1, self._S2
+            q_new, v_new = np.empty_like(v), np.empty_like(v)
+            f(20, q, v, v, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m0, d0, q, v, S2)
+            f(21, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(model, data, S0, z, S2)
+            f(22, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(m0, d0, S0, S1, S2)
+            f(23, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            a = aba(model, data, S0, z, S2)
+            self._maybe = f(24, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+            return q_new, v_new
         a1 = pin.aba(self.model, self.data, q, v, self._input(t, q, v, tau))
         q2 = self.integrate(q, (g * h) * v)
         w2 = v + (g * h) * a1
@@ -396,7 +445,7 @@ class _Dynamics:
 
     def chattering(self, t: float) -> bool:
         """Whether a Coulomb joint's velocity changed sign less than CHATTER_WINDOW ago."""
-        return self.has_coulomb and bool(np.any(t - self.last_crossing < CHATTER_WINDOW))
+        return self.has_coulomb and t - self._last_any < CHATTER_WINDOW
 
     def crossed(self, v0, v1) -> bool:
         """Whether a joint with Coulomb friction may have changed sign (:meth:`crossings`)."""
@@ -411,12 +460,14 @@ class _Dynamics:
         (the simulator resets it).
         """
         q1, v1 = self.step(integrator, t, q, v, tau, h)
-        if depth and self.has_coulomb:
+        if depth and self.has_coulomb and self._maybe:  # (a compiled step tells)
             crossing = self.crossings(v, v1)
             # A joint that changed sign less than CHATTER_WINDOW ago is chattering (held by
             # friction, or switched by the controller), not crossing: not refined.
             fresh = crossing & (t - self.last_crossing > CHATTER_WINDOW)
             self.last_crossing[crossing] = t
+            if crossing.any():
+                self._last_any = t
             if self.budget > 0 and fresh.any():
                 self.budget -= 1
                 return self._locate(integrator, t, q, v, tau, h, depth)
