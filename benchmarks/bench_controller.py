@@ -70,6 +70,8 @@ def bench_step(name, robot, ctrl, repeat, n=2000):
     def aba():
         pin.aba(model, data, q, v, z)
 
+    for _ in range(10):  # the first calls load (or compile) the compiled step
+        step()
     t_step = timeit(step, n, repeat)
     t_pin = timeit(pinocchio_calls, n, repeat)
     t_aba = timeit(aba, n, repeat)
@@ -100,11 +102,14 @@ def main(argv=None) -> None:
         2000,
         args.repeat,
     )
-    # Example 1: 6000 control steps, 60000 RK4 steps = 240000 ABA calls.
+    # Example 1: 6000 control steps; ABA calls per plant step: 4 (RK4, ARS) or 2 (midpoint).
+    info = run.result.scenario
+    calls = 6000 * info["substeps"] * (2 if info["integrator"] == "rk2" else 4)
     print(
-        f"Example 1 (6 s, 1 kHz control, RK4 at 10 kHz): wall {wall:.2f} s = "
-        f"{wall / 6.0:.3f} s per simulated second; its 240000 ABA calls alone take "
-        f"{240000 * two_aba:.2f} s (ratio {wall / (240000 * two_aba):.1f}x)"
+        f"Example 1 (6 s, 1 kHz control, {info['integrator']} x{info['substeps']}): wall "
+        f"{wall:.2f} s = {wall / 6.0:.3f} s per simulated second; its {calls} ABA calls (at "
+        f"least: steps across a sign change are halved) alone take {calls * two_aba:.2f} s "
+        f"(ratio {wall / (calls * two_aba):.1f}x)"
     )
 
 

@@ -7,11 +7,12 @@ Rows (goal in brackets):
 1. UR5 controller step / its Pinocchio calls (regressor + Coriolis)      [<= 2.5x]
 2. two-link controller step / its Pinocchio calls (regressor)            [<= 6x]
 3. README's UR5 run (4 s, default ``simulate``): simulated s per wall s  [>= 30], next to
-   the same law in a lean hand-written loop on Pinocchio (RK4 with ``pin.aba``, one step per
-   period, as rasmc's "auto" chooses for UR5) and the lean law on MuJoCo (same URDF,
-   ``mj_step`` 10 times per period)
+   the same law in a lean hand-written loop on Pinocchio (the scheme rasmc's "auto" chose
+   for UR5, the midpoint rule, one step per period, with ``pin.aba``) and the lean law on
+   MuJoCo (same URDF, ``mj_step`` 10 times per period)
 4. Example 1 end to end after import (6 s, no figures), wall s           [<= 0.3 s]
 5. an xarm7 scenario, 4.5 s, ``rasmc run`` with figures, wall s          [<= 2 s]
+   (gains designed; the run must end healthy, exit 0)
 6. ``rasmc --help`` and ``rasmc presets``, wall s (next to ``python -c pass``)  [<= 0.3 s]
 
 Ratios are what to compare across machines: both sides are measured in the same run, so a
@@ -57,8 +58,12 @@ def readme_run():
     return robot, base, controller, reference
 
 
-def lean_loop(robot, base, reference, duration, plant="pinocchio"):
-    """The same adaptive law (eqs. 8, 23-25) by hand: one Python loop, no rasmc objects."""
+def lean_loop(robot, base, reference, duration, plant="pinocchio", scheme="rk2"):
+    """The same adaptive law (eqs. 8, 23-25) by hand: one Python loop, no rasmc objects.
+
+    The plant: ``scheme`` "rk2" (the midpoint rule) or "rk4", one step per period, with
+    ``pin.aba``; or MuJoCo.
+    """
     model, data = robot.model, robot.model.createData()
     cdata = robot.model.createData()
     nv, n = robot.nv, int(round(duration / T)) + 1
@@ -104,6 +109,12 @@ def lean_loop(robot, base, reference, duration, plant="pinocchio"):
             mj_data.qpos[qadr], mj_data.qvel[dadr], mj_data.qfrc_applied[dadr] = q, v, tau
             mujoco.mj_step(mj_model, mj_data, nstep=10)
             q, v = mj_data.qpos[qadr].copy(), mj_data.qvel[dadr].copy()
+        elif scheme == "rk2":  # the midpoint rule, torque held over the period
+            hh = 0.5 * T
+            a1 = pin.aba(model, data, q, v, tau - D * v - X * np.sign(v))
+            vm = v + hh * a1
+            a2 = pin.aba(model, data, q + hh * v, vm, tau - D * vm - X * np.sign(vm))
+            q, v = q + T * vm, v + T * a2
         else:  # RK4, torque held over the period
             h, hh = T, 0.5 * T
             a1 = pin.aba(model, data, q, v, tau - D * v - X * np.sign(v))
@@ -129,7 +140,7 @@ def median_wall(fn, repeat):
 
 XARM7_SCENARIO = """
 name = "xarm7_bench"
-description = "xarm7 (URDF damping and friction), all base parameters estimated"
+description = "xarm7 (URDF damping and friction), all base parameters estimated, gains designed"
 [robot]
 name = "xarm7"
 [reference]
@@ -139,11 +150,6 @@ waypoints = [[0.0, -0.3, 0.0, 0.6, 0.0, 0.9, 0.0], [0.4, 0.0, 0.3, 0.9, 0.2, 1.1
 times = [0.0, 2.0, 4.0]
 [controller]
 type = "rasmc"
-form = "boundary_layer"
-c = 5.0
-gamma = 0.5
-delta = 2.0
-phi = 0.5
 theta_hat_E0 = "nominal"
 [partition]
 parameterization = "base"
@@ -163,8 +169,11 @@ def cli_wall(args, repeat):
     walls = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run(cmd, env=env, capture_output=True, check=False)
+        done = subprocess.run(cmd, env=env, capture_output=True, check=False)
         walls.append(time.perf_counter() - t0)
+        if done.returncode != 0:
+            tail = done.stdout.decode()[-300:] + done.stderr.decode()[-300:]
+            raise SystemExit(f"`rasmc {' '.join(args)}` exited {done.returncode}:\n{tail}")
     return statistics.median(walls)
 
 
@@ -187,14 +196,15 @@ def main(argv=None) -> None:
     w_rasmc, res = median_wall(
         lambda: rasmc.simulate(controller, rasmc.Plant(robot), reference, duration=4.0), r
     )
-    w_lean, (lq, _) = median_wall(lambda: lean_loop(robot, base, reference, 4.0), r)
+    scheme = res.scenario["integrator"]
+    w_lean, (lq, _) = median_wall(lambda: lean_loop(robot, base, reference, 4.0, scheme=scheme), r)
     same = float(np.max(np.abs(lq - res.q)))
     print(
         f"rasmc simulate   {4.0 / w_rasmc:6.1f} sim s/wall s ({w_rasmc:.3f} s; "
         f"{res.scenario['integrator']}, {res.scenario['substeps']} step/period)"
     )
     print(
-        f"lean loop        {4.0 / w_lean:6.1f} sim s/wall s ({w_lean:.3f} s) | rasmc costs "
+        f"lean loop ({scheme})  {4.0 / w_lean:6.1f} sim s/wall s ({w_lean:.3f} s) | rasmc costs "
         f"{w_rasmc / w_lean:.2f}x the lean loop | max |q_rasmc - q_lean| = {same:.1e} rad"
     )
     try:
@@ -227,9 +237,9 @@ def main(argv=None) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "xarm7.toml"
             path.write_text(XARM7_SCENARIO)
-            w_x = cli_wall(["run", str(path), "--out", str(Path(tmp) / "out")], 1)
-            ok = (Path(tmp) / "out").exists()
-        print(f"xarm7 rasmc run  {w_x:.2f} s wall{'' if ok else ' (run FAILED: no output)'}")
+            out = str(Path(tmp) / "out")
+            w_x = cli_wall(["run", str(path), "--out", out, "--overwrite"], r)
+        print(f"xarm7 rasmc run  {w_x:.2f} s wall (exit 0: healthy, figures written)")
         print("-- row 6: command line start-up")
         base_py = cli_wall([], r)
         for cmd in (["--help"], ["presets"]):
@@ -241,6 +251,7 @@ def main(argv=None) -> None:
     print(
         f"summary: ur5 step {t5 / p5:.1f}x [<=2.5], two-link step {t2 / p2:.1f}x [<=6], "
         f"README UR5 {4.0 / w_rasmc:.1f} sim s/s [>=30], Example 1 {w_ex1:.2f} s [<=0.3]"
+        + ("" if args.skip_cli else f", xarm7 run {w_x:.2f} s [<=2]")
     )
 
 

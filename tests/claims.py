@@ -101,6 +101,17 @@ def rk4_hold(accel: Callable, t: float, q, v, tau, h: float, n: int):
     return q, v
 
 
+def midpoint_hold(accel: Callable, t: float, q, v, tau, h: float, n: int):
+    """``n`` steps of the explicit midpoint rule with ``τ`` held (vector q)."""
+    for i in range(n):
+        s = t + i * h
+        a1 = accel(s, q, v, tau)
+        v_mid = v + 0.5 * h * a1
+        a2 = accel(s + 0.5 * h, q + 0.5 * h * v, v_mid, tau)
+        q, v = q + h * v_mid, v + h * a2
+    return q, v
+
+
 def euler_hold(accel: Callable, t: float, q, v, tau, h: float, n: int, semi: bool = False):
     """``n`` explicit (or, ``semi``, semi-implicit) Euler steps with ``τ`` held."""
     for i in range(n):
@@ -306,8 +317,8 @@ def replay_error(
     res, accel: Callable, substeps: int, control_period: float, integrator: str = "rk4"
 ) -> float:
     """Largest ``|q − q_replay|`` when each step is replayed from the logged state with the
-    logged ``tau_applied`` held, by :func:`rk4_hold` (or :func:`euler_hold` for
-    ``"euler"`` / ``"semi_implicit_euler"``) on ``accel(t, q, v, τ)``.
+    logged ``tau_applied`` held, by :func:`rk4_hold` (:func:`midpoint_hold` for ``"rk2"``,
+    :func:`euler_hold` for ``"euler"`` / ``"semi_implicit_euler"``) on ``accel(t, q, v, τ)``.
 
     For ``nq == nv`` only (vector configurations)."""
     h = control_period / substeps
@@ -316,6 +327,8 @@ def replay_error(
         args = (accel, res.t[k], res.q[k], res.v[k], res.tau_applied[k], h, substeps)
         if integrator == "rk4":
             q, v = rk4_hold(*args)
+        elif integrator == "rk2":
+            q, v = midpoint_hold(*args)
         else:
             q, v = euler_hold(*args, semi=integrator == "semi_implicit_euler")
         worst = max(worst, float(np.max(np.abs(q - res.q[k + 1]))))
@@ -339,7 +352,7 @@ def assert_plant_applies_the_saturated_torque(res, accel, effort, substeps, peri
     ``clip(tau, ±effort)``; the log marks exactly the clipped samples."""
     np.testing.assert_array_equal(res.tau_applied, np.clip(res.tau, -effort, effort))
     np.testing.assert_array_equal(res.saturated, res.tau_applied != res.tau)
-    err = replay_error(res, accel, substeps, period)
+    err = replay_error(res, accel, substeps, period, res.scenario["integrator"])
     assert err < 1e-9, f"the plant did not move under tau_applied: replay differs by {err:.3g}"
 
 

@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 import os
 
+import numpy as np
+
 __all__ = ["ARS_D", "ARS_G", "kernel"]
 
 ARS_G = 1.0 - 1.0 / math.sqrt(2.0)
@@ -100,6 +102,18 @@ def stage(code, q, v, a, tau, D, X, eps, h, S, q_new, v_new):  # pragma: no cove
 
 
 _KERNEL = None
+_WARM = False
+
+
+def warm() -> None:
+    """Load (or compile) :func:`stage` now (see ``rasmc.controllers._kernel.warm``)."""
+    global _WARM
+    f = kernel()
+    if f is None or _WARM:
+        return
+    z, S = np.zeros(2), np.zeros((8, 2))
+    f(0, z, z, z, z, z, z, 0.0, 1e-3, S, np.zeros(2), np.zeros(2))
+    _WARM = True
 
 
 def kernel():

@@ -18,8 +18,11 @@ simulator hands it ``t, q, v`` and the reference, never the plant.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import signal
+import threading
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -490,6 +493,33 @@ class _Dynamics:
         return self._locate(integrator, t + hh, qm, vm, tau, hh, depth - 1)
 
 
+@contextlib.contextmanager
+def _interrupts_held():
+    """Hold a Ctrl-C (SIGINT) until the block ends, then deliver it.
+
+    For the loading of compiled code: an interrupt raised inside it can land in a
+    finaliser, where Python ignores it, and the run would go on.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    try:
+        previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    except ValueError:  # pragma: no cover - not the main interpreter
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            if callable(previous):
+                previous(signal.SIGINT, None)
+            else:
+                raise KeyboardInterrupt
+
+
 def _as_configuration(robot: Robot, x, what: str) -> np.ndarray:
     x = np.asarray(x, float).reshape(-1)
     if x.shape == (robot.nq,):
@@ -695,6 +725,20 @@ def simulate(
     n_steps = int(round(duration / control_period))
     N = n_steps + 1
     _check_log_memory(N, nq, nv, len(controller.estimated_names), duration, control_period)
+    controller.reset()
+    # The compiled step of the paper's law (rasmc.controllers._kernel), where it applies:
+    # τ and the logged rows come from its work array, without a ControlStep per step.
+    fast = controller._fast_step() if hasattr(controller, "_fast_step") else None
+    lean = isinstance(plant.disturbance, ZeroDisturbance) and not plant.coulomb_smoothing
+    with _interrupts_held():  # compiled code loads here: a Ctrl-C inside it would be lost
+        if fast is not None:
+            from rasmc.controllers._kernel import warm
+
+            warm()
+        if plant.engine == "pinocchio" and lean and not true0.has_continuous_joints:
+            from rasmc._plant_kernel import warm as warm_plant
+
+            warm_plant()
     if progress is not None:  # at once, before the reference is sampled up front
         progress(0.0)
     h = control_period / substeps
@@ -860,17 +904,13 @@ def simulate(
         log["gain"],
         log["theta_hat"],
     )
-    controller.reset()
-    # The compiled step of the paper's law (rasmc.controllers._kernel), where it applies:
-    # τ and the logged rows come from its work array, without a ControlStep per step.
-    fast = controller._fast_step() if hasattr(controller, "_fast_step") else None
     if fast is not None:
         fast_step, W, theta_view = fast
         W_e, W_ed, W_S, W_tau, W_k = W[0], W[1], W[2], W[3], W[4]
-    wall0 = _time.perf_counter()
     report_every = max(1, N // 100)
     k = 0
     dyn = None
+    wall0 = _time.perf_counter()
     try:
         for k in range(N):
             t = k * control_period

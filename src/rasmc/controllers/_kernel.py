@@ -148,6 +148,27 @@ def law(Yr, Cm, Bt, v, qc, W, J, TH, G, Pi, Pv, Y, L, nr, dt, flags):  # pragma:
 
 
 _KERNELS: tuple | None | bool = None
+_WARM = False
+
+
+def warm() -> None:
+    """Load (or compile) both kernels now, for the argument types the controller passes.
+
+    numba loads a compiled function at its first call; the simulator calls this before its
+    loop so that the load is not timed as the first step, and with Ctrl-C held (an
+    interrupt raised inside numba's loading would be lost).
+    """
+    global _WARM
+    jit = kernels()
+    if jit is None or _WARM:
+        return
+    n, m = 2, 3
+    f, W, J, TH = np.zeros(n), np.zeros((8, n)), np.ones((8, n)), np.zeros((4, m))
+    jit[0](f, f, f, f, f, J[0], W)
+    Pi = np.array([0, 1, 2, 3, 0, 1, 2], dtype=np.int64)
+    args = (np.zeros((n, 10)), np.zeros((n, n)), np.zeros((0, 0, 0)), f, f, W, J, TH)
+    jit[1](*args, np.eye(m), Pi, np.ones(m), np.zeros((n, m)), 2, 10, 0.001, 7)
+    _WARM = True
 
 
 def kernels():
