@@ -34,6 +34,9 @@ from rasmc.regressor import Regressor
 
 __all__ = ["RobustAdaptiveSMC", "sat"]
 
+_joint_torque_regressor = pin.computeJointTorqueRegressor
+_coriolis_matrix = pin.computeCoriolisMatrix
+
 
 def sat(x: np.ndarray) -> np.ndarray:
     """The saturation of Section IV: ``clip(x, −1, 1)``."""
@@ -142,6 +145,7 @@ class RobustAdaptiveSMC(AdaptiveController):
                 f"the robot has {n}."
             )
         self._reg_data = robot.model.createData()  # the compiled step's regressor calls
+        self._shape_q, self._shape_v = (robot.nq,), (robot.nv,)
         self.gain_limits = []
         if self.design is None and check_gains and self.phi is not None:
             from rasmc.design import check_gains as _check
@@ -170,13 +174,12 @@ class RobustAdaptiveSMC(AdaptiveController):
         plan = self._plan if self._plan is not None else self._make_plan()
         if not plan:
             return self._compute_numpy(t, q, v, q_d, v_d, a_d)
-        q = np.asarray(q, float)
-        v = np.asarray(v, float)
-        if q.shape != (self.robot.nq,) or v.shape != (self.robot.nv,):
+        as_c = np.ascontiguousarray  # the compiled step takes contiguous float arrays
+        q, v = as_c(q, float), as_c(v, float)
+        if q.shape != self._shape_q or v.shape != self._shape_v:
             self._errors(q, v, q_d, v_d)  # raises the ShapeError
-        q_d, v_d, a_d = (np.asarray(x, float) for x in (q_d, v_d, a_d))
-        tau = self._step(t, q, v, q_d, v_d, a_d)
-        return (self._plan[2][3] if tau is None else tau).copy()
+        self._step(t, q, v, as_c(q_d, float), as_c(v_d, float), as_c(a_d, float))
+        return plan[19].copy()  # τ (non-finite ones included)
 
     def _compute_numpy(self, t, q, v, q_d, v_d, a_d):
         """The law in numpy, one call per term: the reference for the compiled step."""
@@ -218,8 +221,8 @@ class RobustAdaptiveSMC(AdaptiveController):
     def last_step(self) -> ControlStep | None:
         """What the last step computed (built on demand after a compiled step)."""
         if self._fresh:
-            W, L = self._plan[2], self.partition.n_estimated
-            theta = self._plan[4][0, :L].copy()
+            W, L = self._plan[3], self.partition.n_estimated
+            theta = self._plan[5][0, :L].copy()
             W = W.copy()
             return ControlStep(W[3], W[0], W[1], W[2], theta, W[4])
         return self._last_step
@@ -239,7 +242,7 @@ class RobustAdaptiveSMC(AdaptiveController):
         plan = self._plan if self._plan is not None else self._make_plan()
         if not plan or type(self).compute_torque is not RobustAdaptiveSMC.compute_torque:
             return None
-        return self._step, plan[2], plan[4][0, : self.partition.n_estimated]
+        return self._step, plan[3], plan[5][0, : self.partition.n_estimated]
 
     def _make_plan(self):
         """Everything the compiled step needs, or ``False`` to use the numpy law.
@@ -314,10 +317,11 @@ class RobustAdaptiveSMC(AdaptiveController):
             kind = 3
         flags |= kind << _kernel.CORIOLIS_SHIFT
         Bt = np.zeros((0, 0, 0)) if tensor is None else np.ascontiguousarray(tensor, float)
-        segments = [(float(t0), *ds) for t0, ds in zip(db.times, db.values, strict=True)]
-        self._segment = -1
+        self._segments = [(float(t0), *ds) for t0, ds in zip(db.times, db.values, strict=True)]
+        self._seg_lo, self._seg_hi = np.inf, -np.inf  # none yet: the first step sets it
+        cdata = bound._data if kind == 1 else None
         plan = (
-            jit,
+            *jit,
             regressor.n_rigid,
             W,
             J,
@@ -331,52 +335,75 @@ class RobustAdaptiveSMC(AdaptiveController):
             kind,
             np.zeros((nv, nv)),
             Bt,
-            segments,
             robot.has_continuous_joints,
             np.zeros(nv),
+            J[0],  # c
+            W[5],  # a_r
+            W[3],  # τ
+            robot.model,
+            self._reg_data,
+            cdata,
         )
         self._plan = plan
         return plan
 
     def _set_segment(self, t: float) -> None:
         """Rows 3–5 of ``J``: the disturbance bound's ``(d¹, d², d³)`` in force at ``t``."""
-        segments, J = self._plan[14], self._plan[3]
+        segments, J = self._segments, self._plan[4]
         k = max(int(np.searchsorted([s[0] for s in segments], t, side="right")) - 1, 0)
-        self._segment = k
         J[3], J[4], J[5] = segments[k][1:]
-        nxt = segments[k + 1][0] if k + 1 < len(segments) else np.inf
-        self._segment_span = (segments[k][0] if k else -np.inf, nxt)
+        self._seg_lo = segments[k][0] if k else -np.inf
+        self._seg_hi = segments[k + 1][0] if k + 1 < len(segments) else np.inf
 
     def _step(self, t, q, v, q_d, v_d, a_d):
         """The compiled law at ``t`` (arrays of the right shapes).
 
         Returns ``τ`` as a view of ``W`` (row 3), or ``None`` if it is not finite.
         """
-        (jit, nr, W, J, TH, G, Pi, Pv, Y, L, flags, kind, C0, Bt, _, cont, zero) = self._plan
-        if self._segment < 0 or not (self._segment_span[0] <= t < self._segment_span[1]):
+        (
+            prepare,
+            law,
+            nr,
+            W,
+            J,
+            TH,
+            G,
+            Pi,
+            Pv,
+            Y,
+            L,
+            flags,
+            kind,
+            C,
+            Bt,
+            cont,
+            zero,
+            c,
+            a_r,
+            tau,
+            model,
+            rdata,
+            cdata,
+        ) = self._plan
+        if not (self._seg_lo <= t < self._seg_hi):
             self._set_segment(t)
         t_prev = self._t_prev
-        dt = 0.0 if t_prev is None else t - t_prev
         self._t_prev = t
-        robot = self.robot
+        dt = 0.0 if t_prev is None else t - t_prev
         if cont:
-            e = robot.difference(robot.configuration(q_d), q)
-            jit[0](e, v, zero, v_d, a_d, J[0], W)
+            robot = self.robot
+            prepare(robot.difference(robot.configuration(q_d), q), v, zero, v_d, a_d, c, W)
             qc = robot.coordinates(q)
         else:
-            jit[0](q, v, q_d, v_d, a_d, J[0], W)
+            prepare(q, v, q_d, v_d, a_d, c, W)
             qc = q
-        model = robot.model
-        Yr = pin.computeJointTorqueRegressor(model, self._reg_data, q, v, W[5])
+        Yr = _joint_torque_regressor(model, rdata, q, v, a_r)
         if kind == 1:
-            C = pin.computeCoriolisMatrix(model, self.coriolis_bound._data, q, v)
+            C = _coriolis_matrix(model, cdata, q, v)
         elif kind == 3:
             C = np.ascontiguousarray(self.coriolis_bound(q, v), float)
-        else:
-            C = C0
-        finite = jit[1](Yr, C, Bt, v, qc, W, J, TH, G, Pi, Pv, Y, L, nr, dt, flags)
         self._fresh = True
-        return W[3] if finite else None
+        return tau if law(Yr, C, Bt, v, qc, W, J, TH, G, Pi, Pv, Y, L, nr, dt, flags) else None
 
     def _disturbance_term(self, t, q, v) -> np.ndarray:
         """``d¹ + d²|q| + d³|q̇|`` of eq. (9) (just ``d¹`` when ``d² = d³ = 0`` always)."""
