@@ -213,7 +213,7 @@ LOAD_ERRORS = [
     (
         with_("controller.kp", 1.0),
         "controller.kp: unknown key",
-        "valid keys in [controller] of type 'rasmc'",
+        "valid keys in [controller] with type = 'rasmc'",
     ),
     (
         with_("controller.coriolis_bound", {"type": "nominal", "eta_bar": 1.0}),
@@ -241,7 +241,7 @@ LOAD_ERRORS = [
     (
         with_("reference.t1", 1.0),
         "reference.t1: unknown key",
-        "valid keys in a reference of kind 'constant': kind, posture, q",
+        "valid keys in [reference] with kind = 'constant': kind, posture, q",
     ),
     (
         with_("reference", {"kind": "quintic", "q0": [0, 0], "q1": [1, 1], "t0": 0}),
@@ -267,7 +267,7 @@ LOAD_ERRORS = [
     (
         with_("plant.disturbance", [{"type": "constant", "value": 1, "omega": 2}]),
         "plant.disturbance[0].omega: unknown key",
-        "a disturbance of type 'constant'",
+        "valid keys in [plant.disturbance[0]] with type = 'constant'",
     ),
     (with_("plant.viscous", -0.1), "plant.viscous: must be a non-negative number", ""),
     (with_("plant.noise", {"q": -1}), "plant.noise.q: must be a non-negative number", ""),

@@ -1,13 +1,15 @@
 """Turn a checked :class:`~rasmc.scenario.Scenario` into the library's objects.
 
-What the schema cannot check needs the robot: vector sizes (``nv``), parameter, joint and
-frame names. Every error here is a :class:`~rasmc.exceptions.ScenarioError` naming the key.
+The scenario is validated again with the robot's ``nv`` (vector sizes); what needs the
+robot beyond that (parameter, joint and frame names) is checked here or by the library's
+constructors, whose errors become :class:`~rasmc.exceptions.ScenarioError` naming the key.
 """
 
 from __future__ import annotations
 
 import fnmatch
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -15,8 +17,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rasmc.exceptions import RasmcError, ScenarioError
-from rasmc.scenario.schema import _thaw, show
+from rasmc._validation import as_vector
+from rasmc.exceptions import RasmcError, ScenarioError, UnknownJointError
+from rasmc.scenario import schema
+from rasmc.scenario.schema import show
 
 if TYPE_CHECKING:
     from rasmc.scenario.load import Scenario
@@ -60,14 +64,16 @@ class ScenarioObjects:
         return simulate(self.controller, self.plant, self.reference, **args)
 
 
-def _sized(path: str, x: Any, n: int, noun: str = "number", scalar: bool = True) -> np.ndarray:
-    """A checked number or list as ``n`` values (a list must have ``n``)."""
-    x = _thaw(x)
-    if isinstance(x, list) and len(x) != n:
-        article = "an" if noun[0] in "aeiou" else "a"
-        rule = f"{article} {noun} or a list of {n} {noun}s" if scalar else f"a list of {n} {noun}s"
-        raise ScenarioError(path, f"must be {rule}, got {show(x)}")
-    return np.broadcast_to(np.asarray(x, float), (n,)).copy()
+@contextmanager
+def _at(key: str, *keys: str) -> Iterator[None]:
+    """A library error becomes a ScenarioError at ``key`` (``key.k`` if it starts with ``k``)."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except RasmcError as exc:
+        sub = [k for k in keys if str(exc).lower().startswith(k)]
+        raise ScenarioError(".".join([key, *sub[:1]]), str(exc)) from None
 
 
 def _select(path: str, patterns: Any, names: list[str]) -> list[str]:
@@ -85,143 +91,107 @@ def _select(path: str, patterns: Any, names: list[str]) -> list[str]:
     return out
 
 
-def _per_name(
-    path: str, values: Any, names: list[str], noun: str, what: str, alt: str = ""
-) -> list[float]:
-    """One value per name, from a number, a list or a name = value table."""
-    values = _thaw(values)
-    if isinstance(values, (int, float)):
-        return [float(values)] * len(names)
-    if isinstance(values, dict):
-        unknown = [k for k in values if k not in names]
-        if unknown:
-            msg = f"is not {what} parameter; the {what.split()[-1]} parameters are: "
-            raise ScenarioError(f"{path}.{unknown[0]}", msg + ", ".join(names))
+def _per_name(path: str, values: Any, names: list[str], what: str, noun: str = "number") -> list:
+    """One value per name, from a number, a list or a table name = value."""
+    if isinstance(values, float):
+        return [values] * len(names)
+    if isinstance(values, Mapping):
+        for k in values:
+            if k not in names:
+                msg = f"is not {what} parameter; the {what.split()[-1]} parameters are: "
+                raise ScenarioError(f"{path}.{k}", msg + ", ".join(names))
         missing = [n for n in names if n not in values]
         if missing:
             raise ScenarioError(path, f"gives no value for {', '.join(missing)}")
-        return [float(values[n]) for n in names]
+        return [values[n] for n in names]
     if len(values) != len(names):
         listed = ", ".join(names[:12]) + (" ..." if len(names) > 12 else "")
-        msg = f"must be {alt}a list of {len(names)} {noun}s (one per {what.split()[-1]} parameter:"
-        raise ScenarioError(path, f"{msg} {listed}), got {show(values)}")
-    return [float(v) for v in values]
+        alt = '"nominal" or ' if what == "an estimated" else ""
+        rule = f"{alt}a list of {len(names)} {noun}s (one per {what.split()[-1]} parameter"
+        raise ScenarioError(path, f"must be {rule}: {listed}), got {show(values)}")
+    return list(values)
 
 
-def _robot(sc: Scenario):
+def _robot(r: schema.Robot, base_dir: str):
     from rasmc.robot import Robot, example_robot_names
     from rasmc.robots import project_robot_names, robot_path
 
-    r = sc.robot
-    kwargs = {"locked_joints": tuple(r["locked_joints"]), "fix_base": r["fix_base"]}
-    key = "robot.path" if "path" in r else "robot.name"
+    kwargs = {"locked_joints": tuple(r.locked_joints), "fix_base": r.fix_base}
+    ours = project_robot_names()
+    known = [*ours, *example_robot_names()]
+    if r.path is None and r.name not in known:
+        msg = f"no robot named {r.name!r} (for a URDF file use robot.path); robots: "
+        raise ScenarioError("robot.name", msg + ", ".join(known))
     try:
-        if "path" in r:
-            return Robot.from_urdf(Path(sc.base_dir) / r["path"], **kwargs)
-        if r["name"] in project_robot_names():
-            return Robot.from_urdf(robot_path(r["name"]), **kwargs)
-        if r["name"] in example_robot_names():
-            return Robot.from_example_robot_data(r["name"], **kwargs)
-        names = ", ".join([*project_robot_names(), *example_robot_names()])
-        msg = f"no robot named {r['name']!r} (for a URDF file use robot.path); robots: {names}"
-        raise ScenarioError(key, msg)
-    except ScenarioError:
-        raise
+        if r.path is not None:
+            return Robot.from_urdf(Path(base_dir) / r.path, **kwargs)
+        if r.name in ours:
+            return Robot.from_urdf(robot_path(r.name), **kwargs)
+        return Robot.from_example_robot_data(r.name, **kwargs)
+    except UnknownJointError as exc:
+        raise ScenarioError("robot.locked_joints", str(exc)) from None
     except RasmcError as exc:
-        key = "robot.locked_joints" if type(exc).__name__ == "UnknownJointError" else key
-        raise ScenarioError(key, str(exc)) from None
+        raise ScenarioError("robot.path" if r.path else "robot.name", str(exc)) from None
 
 
-def _payload(robot, pay: Mapping):
+def _payload(p: schema.Payload, robot):
     from rasmc.payload import Payload, payload_joint
 
-    inertia = list(pay["inertia"])
-    if len(inertia) == 3:
-        I3 = np.diag(inertia)
-    else:
-        ixx, ixy, iyy, ixz, iyz, izz = inertia
-        I3 = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    frame = pay.get("frame") or robot.end_effector_frame()
-    try:
-        payload = Payload(pay["mass"], np.asarray(pay["com"], float), I3, frame)
-    except RasmcError as exc:
-        raise ScenarioError("plant.payload.inertia", str(exc)) from None
-    try:
+    i = p.inertia  # Ixx, Iyy, Izz or Ixx, Ixy, Iyy, Ixz, Iyz, Izz
+    inertia = np.diag(i) if len(i) == 3 else np.array(i)[[[0, 1, 3], [1, 2, 4], [3, 4, 5]]]
+    with _at("plant.payload.inertia"):
+        payload = Payload(p.mass, np.array(p.com), inertia, p.frame or robot.end_effector_frame())
+    with _at("plant.payload.frame"):
         payload_joint(robot, payload)
-    except RasmcError as exc:
-        raise ScenarioError("plant.payload.frame", str(exc)) from None
     return payload
 
 
-def _plant(sc: Scenario, nominal, payload):
+def _plant(p: schema.Plant, nominal, payload):
     from rasmc.disturbances import SumDisturbance, disturbance_from_dict
+    from rasmc.payload import payload_plant
     from rasmc.simulation import Plant
 
-    p, nv = sc.plant, nominal.nv
-    true = nominal.copy()
-    friction = {
-        k: _sized(f"plant.{k}", p[k], nv, "non-negative number") if k in p else None
-        for k in ("viscous", "coulomb")
-    }
-    if any(v is not None for v in friction.values()):
-        true = true.with_friction(damping=friction["viscous"], friction=friction["coulomb"])
+    true = nominal.with_friction(damping=p.viscous, friction=p.coulomb)
     terms = []
-    for i, d in enumerate(p["disturbance"]):
-        for key in ("value", "amplitude", "omega", "phase", "zeta"):
-            if isinstance(d.get(key), tuple):
-                _sized(f"plant.disturbance[{i}].{key}", d[key], nv)
-        try:
-            terms.append(disturbance_from_dict(_thaw(d) | {"nv": nv}))
-        except RasmcError as exc:
-            raise ScenarioError(f"plant.disturbance[{i}]", str(exc)) from None
-    noise = p["noise"]
+    for i, d in enumerate(p.disturbance):
+        with _at(f"plant.disturbance[{i}]"):
+            terms.append(disturbance_from_dict(d.model_dump(exclude_none=True) | {"nv": true.nv}))
     kwargs = {
         "disturbance": (terms[0] if len(terms) == 1 else SumDisturbance(terms)) if terms else None,
-        "saturate": p["saturate"],
-        "coulomb_smoothing": p["coulomb_smoothing"],
-        "noise_q": noise["q"],
-        "noise_v": noise["v"],
-        "noise_seed": noise["seed"],
+        "saturate": p.saturate,
+        "coulomb_smoothing": p.coulomb_smoothing,
+        "noise_q": p.noise.q,
+        "noise_v": p.noise.v,
+        "noise_seed": p.noise.seed,
     }
-    try:
+    with _at("plant"):
         if payload is None:
             return Plant(true, **kwargs)
-        from rasmc.payload import payload_plant
-
-        pay = p["payload"]
-        pick = pay["pick_up_time"] if pay["pick_up_time"] > 0 else None
-        return payload_plant(true, payload, pick, pay.get("drop_time"), **kwargs)
-    except RasmcError as exc:
-        raise ScenarioError("plant", str(exc)) from None
+        pick, drop = p.payload.pick_up_time or None, p.payload.drop_time
+        return payload_plant(true, payload, pick, drop, **kwargs)
 
 
-def _reference(sc: Scenario, robot):
+def _reference(r: Any, robot):
     from rasmc.trajectories import FourierSeries, reference_from_dict
 
-    d = _thaw(sc.reference)
-    posture = d.pop("posture", None)
-    if posture is not None:  # positions are offsets from a posture of the robot
+    d = r.model_dump(exclude_none=True)
+    kind, posture = d.pop("kind"), d.pop("posture", None)
+    if posture is not None:  # q, q0/q1 or the waypoints are offsets from this posture
         base = robot.mid_range() if posture == "mid_range" else robot.reference_coordinates
-        for key in {"constant": ("q",), "quintic": ("q0", "q1")}.get(d["kind"], ("waypoints",)):
-            rows = d.get(key, [0.0] if key == "waypoints" else 0.0)
-            rows = rows if key == "waypoints" else [rows]
-            at = [
-                f"reference.{key}" + (f"[{i}]" if key == "waypoints" else "")
-                for i in range(len(rows))
-            ]
-            shifted = [
-                (base + _sized(w, r, robot.nv)).tolist() for w, r in zip(at, rows, strict=True)
-            ]
-            d[key] = shifted if key == "waypoints" else shifted[0]
-    try:
-        if d["kind"] == "exciting":
-            ref = FourierSeries.exciting(robot, **{k: v for k, v in d.items() if k != "kind"})
-        else:
-            if d["kind"] == "constant" and "q" not in d:
-                d["q"] = robot.coordinates(robot.q_reference).tolist()
-            ref = reference_from_dict(d)
-    except RasmcError as exc:
-        raise ScenarioError("reference", str(exc)) from None
+        d = {"q": 0.0} | d if kind == "constant" else d
+        for key in {"q", "q0", "q1", "waypoints"} & set(d):
+            rows = d[key] if key == "waypoints" else [d[key]]
+            with _at(f"reference.{key}"):
+                rows = [(base + as_vector(x, robot.nv, "an offset")).tolist() for x in rows]
+            d[key] = rows if key == "waypoints" else rows[0]
+    if kind == "constant" and "q" not in d:
+        d["q"] = robot.coordinates(robot.q_reference).tolist()
+    with _at("reference"):
+        ref = (
+            FourierSeries.exciting(robot, **d)
+            if kind == "exciting"
+            else reference_from_dict({"kind": kind, **d})
+        )
     if ref.nv != robot.nv:
         raise ScenarioError(
             "reference",
@@ -231,176 +201,131 @@ def _reference(sc: Scenario, robot):
     return ref
 
 
-def _partition(sc: Scenario, robot, payload):
-    from rasmc import partitions
-    from rasmc.parameters import (
-        Partition,
-        base_parameters,
-        full_parameters,
-        paper_two_link_parameters,
-    )
+def _partition(m: schema.ScenarioModel, robot, payload):
+    from rasmc import parameters, partitions
     from rasmc.regressor import Regressor
 
-    c, d = sc.controller, _thaw(sc.partition)
-    if c["type"] == "computed_torque" and c["model"] == "nominal":
+    c, p = m.controller, m.partition
+    if c.type == "computed_torque" and c.model == "nominal":
         return None
-    if "helper" in d:
-        helper = d.pop("helper")
-        d.pop("parameterization")
-        if helper == "estimate_links":
-            if "payload" in d["links"] and payload is None:
-                raise ScenarioError("partition.links", '"payload" needs a [plant.payload] table')
+    if p.helper is not None:  # a helper of rasmc.partitions, with its arguments
+        d = p.model_dump(exclude_none=True, exclude={"helper", "parameterization"})
+        if "payload" in d.get("links", ()) and payload is None:
+            raise ScenarioError("partition.links", '"payload" needs a [plant.payload] table')
+        if "links" in d:
             d["links"] = [payload if x == "payload" else x for x in d["links"]]
-        func = getattr(
-            partitions, "estimate_links" if helper == "estimate_links" else "default_partition"
-        )
+        helper = partitions.estimate_links if "links" in d else partitions.default_partition
         try:
-            return func(robot, **d)
+            return helper(robot, **d)
         except RasmcError as exc:
             key = "partition.links" if "link" in str(exc).lower() else "partition"
             raise ScenarioError(key, str(exc)) from None
-    reg, kind = Regressor(robot), d["parameterization"]
-    try:
+    reg, kind = Regressor(robot), p.parameterization
+    with _at("partition.parameterization"):
         if kind == "paper_two_link":
-            par = paper_two_link_parameters(reg, r1=d.get("r1", 1.0))
+            par = parameters.paper_two_link_parameters(reg, r1=p.r1 or 1.0)
         else:
-            par = (base_parameters if kind == "base" else full_parameters)(reg)
-    except RasmcError as exc:
-        raise ScenarioError("partition.parameterization", str(exc)) from None
+            par = getattr(parameters, f"{kind}_parameters")(reg)
     names = list(par.names)
-    estimated = _select("partition.estimated", d["estimated"], names)
-    robust = _select("partition.robust", d["robust"], names) if "robust" in d else None
+    estimated = _select("partition.estimated", p.estimated, names)
+    robust = None if p.robust is None else _select("partition.robust", p.robust, names)
     rest = robust if robust is not None else [n for n in names if n not in estimated]
-    nominal = d["robust_nominal"]
+    nominal = p.robust_nominal
     if nominal == "nominal":
         values = dict(zip(names, par.values(robot, check=False).tolist(), strict=True))
         nominal = [values[n] for n in rest]
-    nominal = _per_name("partition.robust_nominal", nominal, rest, "number", "a robust")
+    nominal = _per_name("partition.robust_nominal", nominal, rest, "a robust")
     bound = _per_name(
-        "partition.robust_bound", d["robust_bound"], rest, "non-negative number", "a robust"
+        "partition.robust_bound", p.robust_bound, rest, "a robust", "non-negative number"
     )
-    try:
-        return Partition(par, estimated, robust, robust_nominal=nominal, robust_bound=bound)
-    except RasmcError as exc:
-        raise ScenarioError("partition", str(exc)) from None
+    with _at("partition"):
+        return parameters.Partition(
+            par, estimated, robust, robust_nominal=nominal, robust_bound=bound
+        )
 
 
-def _theta_E0(robot, partition, c: Mapping) -> np.ndarray:
-    est = list(partition.estimated)
-    th = c.get("theta_hat_E0", "nominal")
-    if th == "nominal" or isinstance(th, Mapping):
-        nominal = dict(zip(est, partition.true_values(robot, check=False)[0].tolist(), strict=True))
-        th = nominal if th == "nominal" else {**nominal, **th}  # unknown names: refused below
+def _theta_E0(robot, partition, c) -> np.ndarray:
+    est, th = list(partition.estimated), c.theta_hat_E0
+    if th == "nominal" or isinstance(th, Mapping):  # unknown names are refused below
+        nominal = partition.true_values(robot, check=False)[0].tolist()
+        th = dict(zip(est, nominal, strict=True)) | ({} if th == "nominal" else th)
     path = "controller.theta_hat_E0"
-    return np.asarray(_per_name(path, th, est, "number", "an estimated", '"nominal" or '))
+    return np.asarray(_per_name(path, th, est, "an estimated"))
 
 
-def _controller(sc: Scenario, robot, partition, reference):
+def _controller(m: schema.ScenarioModel, robot, partition, reference):
     from rasmc import controllers as ctl
 
-    c, nv = sc.controller, robot.nv
-    if c["type"] == "computed_torque":
-        kp = _sized("controller.kp", c["kp"], nv, "positive number")
-        kd = _sized("controller.kd", c["kd"], nv, "positive number")
-        if c["model"] == "nominal":
-            return ctl.ComputedTorque(robot, kp=kp, kd=kd, include_friction=c["include_friction"])
-        theta = np.concatenate([_theta_E0(robot, partition, c), partition.robust_nominal])
+    c, nv = m.controller, robot.nv
+    if c.type == "computed_torque":
+        if c.model == "nominal":
+            return ctl.ComputedTorque(robot, kp=c.kp, kd=c.kd, include_friction=c.include_friction)
         par = partition.parameterization
-        full = np.zeros(par.size)
-        for name, value in zip([*partition.estimated, *partition.robust], theta, strict=True):
-            full[par.index(name)] = value
-        return ctl.ComputedTorque.from_parameters(par, full, kp=kp, kd=kd)
-    designed = "c" not in c  # no gain given: all designed from the model (rasmc.design)
-    L, gamma = partition.n_estimated, _thaw(c.get("gamma"))
-    if isinstance(gamma, list) and len(gamma) != L:
+        theta = np.zeros(par.size)
+        columns = [par.index(n) for n in (*partition.estimated, *partition.robust)]
+        theta[columns] = [*_theta_E0(robot, partition, c), *partition.robust_nominal]
+        return ctl.ComputedTorque.from_parameters(par, theta, kp=c.kp, kd=c.kd)
+    L, g = partition.n_estimated, c.gamma
+    if isinstance(g, list) and len(g) != L:
         rule = f"a positive number or a list of {L} positive numbers"
-        if isinstance(gamma[0], list):
+        if isinstance(g[0], list):
             rule = f"a positive number, a list of {L} positive numbers or a {L}×{L} symmetric"
             rule += " positive definite matrix"
-        raise ScenarioError("controller.gamma", f"must be {rule}, got {show(gamma)}")
-    cb = c.get("coriolis_bound") or {"type": "nominal"}
-    bound = None
-    if designed and cb["type"] != "nominal":
+        raise ScenarioError("controller.gamma", f"must be {rule}, got {show(g)}")
+    cb, bound = c.coriolis_bound, None  # None: the designed bound, or the nominal one
+    if cb is not None and c.c is None and cb.type != "nominal":
         msg = "must be 'nominal' when the gains are designed (leave the table out for the "
         raise ScenarioError("controller.coriolis_bound.type", msg + "designed bound)")
-    if cb["type"] == "nominal" and (c.get("coriolis_bound") or not designed):
-        bound = ctl.NominalCoriolisBound(
-            robot, margin=cb.get("margin", 0.5), floor=cb.get("floor", 0.0)
-        )
-    elif cb["type"] == "paper_two_link":
-        if nv != 2:
-            msg = f"'paper_two_link' is for a two-joint arm; {robot.name!r} has nv = {nv}"
-            raise ScenarioError("controller.coriolis_bound.type", msg)
-        bound = ctl.PaperTwoLinkCoriolisBound(eta_bar=cb.get("eta_bar", 1.0))
-    elif cb["type"] == "zero":
-        bound = ctl.ZeroCoriolisBound(nv)
-    segments = [
-        (
-            seg["t_start"],
-            *[
-                _sized(f"controller.disturbance_bound[{i}].{k}", seg[k], nv, "non-negative number")
-                for k in ("d1", "d2", "d3")
-            ],
-        )
-        for i, seg in enumerate(c["disturbance_bound"])
-    ]
-    gains = {
-        k: _sized(f"controller.{k}", c[k], nv, "positive number") if k in c else None
-        for k in ("c", "delta", "phi")
-    }
-    theta = _theta_E0(robot, partition, c)
-    sim = sc.simulation
-    extra = {"precision": c.get("precision")} if designed else {}
-    extra = extra or {"check_gains": "raise" if c.get("check_gains") else "warn"}
-    try:
-        dist = ctl.DisturbanceBound(segments, nv) if segments else None
-        if dist is None and not designed:
-            dist = ctl.DisturbanceBound.zero(nv)
+    if cb is not None and cb.type == "paper_two_link" and nv != 2:
+        msg = f"'paper_two_link' is for a two-joint arm; {robot.name!r} has nv = {nv}"
+        raise ScenarioError("controller.coriolis_bound.type", msg)
+    if cb is not None:
+        args = cb.model_dump(exclude_none=True, exclude={"type"})
+        bound = {
+            "nominal": lambda: ctl.NominalCoriolisBound(robot, **args),
+            "paper_two_link": lambda: ctl.PaperTwoLinkCoriolisBound(**args),
+            "zero": lambda: ctl.ZeroCoriolisBound(nv),
+        }[cb.type]()
+    segments = [(s.t_start, s.d1, s.d2, s.d3) for s in c.disturbance_bound]
+    sim = m.simulation
+    with _at("controller", "gamma"):
         return ctl.RobustAdaptiveSMC(
             partition,
-            c=gains["c"],
-            gamma=gamma,
-            delta=gains["delta"],
-            theta_hat_E0=theta,
-            phi=gains["phi"],
+            c=c.c,
+            gamma=g,
+            delta=c.delta,
+            theta_hat_E0=_theta_E0(robot, partition, c),
+            phi=c.phi,
             coriolis_bound=bound,
-            disturbance_bound=dist,
-            adapt=c["adapt"],
+            disturbance_bound=ctl.DisturbanceBound(segments, nv) if segments else None,
+            adapt=c.adapt,
             reference=reference,
-            duration=sim["duration"],
-            control_period=sim["control_period"],
-            **extra,
+            duration=sim.duration,
+            control_period=sim.control_period,
+            precision=c.precision,  # designed gains only
+            check_gains="raise" if c.check_gains else "warn",  # given gains only
         )
-    except RasmcError as exc:
-        key = "controller.gamma" if "Gamma" in str(exc) else "controller"
-        raise ScenarioError(key, str(exc)) from None
 
 
-def _simulate_kwargs(sc: Scenario, nv: int) -> dict:
-    s = sc.simulation
-    out = {
-        k: s[k]
-        for k in ("duration", "control_period", "substeps", "integrator", "max_velocity")
-        if k in s
-    }
-    if out.get("substeps") == "auto":
-        out["substeps"] = None  # chosen from the plant by rasmc.simulation
-    if "q0" in s:
-        out["q0"] = _sized("simulation.q0", s["q0"], nv, scalar=False)
-    elif "q0_deg" in s:
-        out["q0"] = np.deg2rad(_sized("simulation.q0_deg", s["q0_deg"], nv, scalar=False))
-    if "v0" in s:
-        out["v0"] = _sized("simulation.v0", s["v0"], nv, scalar=False)
+def _simulate_kwargs(s: schema.Simulation) -> dict:
+    keys = {"duration", "control_period", "integrator", "max_velocity"}
+    out = s.model_dump(include=keys, exclude_none=True)
+    out["substeps"] = None if s.substeps == "auto" else s.substeps  # None: from the plant
+    if s.q0 is not None or s.q0_deg is not None:
+        out["q0"] = np.array(s.q0, float) if s.q0 is not None else np.deg2rad(s.q0_deg)
+    if s.v0 is not None:
+        out["v0"] = np.array(s.v0, float)
     return out
 
 
 def build(sc: Scenario) -> ScenarioObjects:
     """The objects of a scenario (see :meth:`Scenario.build`)."""
-    robot = _robot(sc)
-    payload = _payload(robot, sc.plant["payload"]) if "payload" in sc.plant else None
-    plant = _plant(sc, robot, payload)
-    reference = _reference(sc, robot)
-    partition = _partition(sc, robot, payload)
-    controller = _controller(sc, robot, partition, reference)
-    kwargs = MappingProxyType(_simulate_kwargs(sc, robot.nv))
+    robot = _robot(schema.validate(sc.to_dict()).robot, sc.base_dir)
+    m = schema.validate(sc.to_dict(), nv=robot.nv)  # vectors of nv numbers
+    payload = None if m.plant.payload is None else _payload(m.plant.payload, robot)
+    plant = _plant(m.plant, robot, payload)
+    reference = _reference(m.reference, robot)
+    partition = _partition(m, robot, payload)
+    controller = _controller(m, robot, partition, reference)
+    kwargs = MappingProxyType(_simulate_kwargs(m.simulation))
     return ScenarioObjects(sc, robot, plant, reference, controller, partition, kwargs)

@@ -15,7 +15,7 @@ from typing import Any
 import tomli_w
 
 from rasmc.exceptions import ScenarioError
-from rasmc.scenario.schema import _freeze, _thaw, show, validate
+from rasmc.scenario.schema import freeze, show, validate
 
 if sys.version_info >= (3, 11):  # pragma: no cover - depends on the interpreter
     import tomllib
@@ -25,7 +25,6 @@ else:  # pragma: no cover
 __all__ = ["Scenario", "list_presets", "load_scenario", "preset_path", "tomllib"]
 
 _SECTIONS = ("robot", "plant", "reference", "controller", "partition", "simulation", "outputs")
-_IMPLICIT = {"type": "rasmc"}  # the value a table has when it does not state the key
 
 
 def list_presets() -> list[str]:
@@ -35,15 +34,10 @@ def list_presets() -> list[str]:
 
 
 def preset_path(name: str) -> Path:
-    """Path of a shipped preset scenario file.
-
-    Raises:
-        ScenarioError: ``name`` is not a preset (the message lists them).
-    """
+    """Path of a shipped preset scenario file (a ScenarioError lists them if not one)."""
     if name not in list_presets():
-        raise ScenarioError(
-            "", f"no preset scenario named {name!r}; presets: {', '.join(list_presets())}"
-        )
+        msg = f"no preset scenario named {name!r}; presets: {', '.join(list_presets())}"
+        raise ScenarioError("", msg)
     return Path(str(resources.files("rasmc").joinpath("presets", f"{name}.toml")))
 
 
@@ -51,32 +45,25 @@ def _read_toml(path: Path) -> dict:
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ScenarioError(
-            "",
-            f"scenario file not found: {str(path)!r}; give a TOML file or a preset name "
-            f"({', '.join(list_presets())})",
-        ) from None
+        msg = f"scenario file not found: {str(path)!r}; give a TOML file or a preset name"
+        raise ScenarioError("", f"{msg} ({', '.join(list_presets())})") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError("", f"cannot read scenario file {str(path)!r}: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError("", f"{str(path)!r} is not valid TOML: {exc}") from None
 
 
-def _resolve_source(source: str | os.PathLike, base_dir: Path | None) -> Path:
+def _source_path(source: str | os.PathLike, base_dir: Path | None) -> Path:
+    """The file of a preset name or a path (relative to ``base_dir``)."""
     text = os.fspath(source)
-    is_name = isinstance(source, str) and not text.endswith(".toml") and "/" not in text
-    is_name = is_name and os.sep not in text
+    is_name = isinstance(source, str) and not text.endswith(".toml")
+    is_name = is_name and "/" not in text and os.sep not in text
     if is_name and text in list_presets():
         return preset_path(text)
-    path = Path(text)
-    if not path.is_absolute() and base_dir is not None:
-        path = base_dir / path
+    path = Path(text) if base_dir is None else base_dir / text
     if is_name and not path.exists():
-        raise ScenarioError(
-            "",
-            f"{text!r} is neither a scenario file nor a preset; presets: "
-            f"{', '.join(list_presets())}",
-        )
+        msg = f"{text!r} is neither a scenario file nor a preset; presets: "
+        raise ScenarioError("", msg + ", ".join(list_presets()))
     return path
 
 
@@ -90,10 +77,9 @@ def _merge(base: Mapping, top: Mapping) -> dict:
     for key, value in top.items():
         old = out.get(key)
         if isinstance(value, Mapping) and isinstance(old, Mapping):
-            changed = any(
-                k in value and value[k] != old.get(k, _IMPLICIT.get(k))
-                for k in ("type", "kind", "helper")
-            )
+            implicit = {"type": "rasmc"}  # the value when the table does not state it
+            kinds = [k for k in ("type", "kind", "helper") if k in value]
+            changed = any(value[k] != old.get(k, implicit.get(k)) for k in kinds)
             out[key] = copy.deepcopy(dict(value)) if changed else _merge(old, value)
         else:
             out[key] = copy.deepcopy(value)
@@ -110,30 +96,15 @@ def _expand(data: Any, base_dir: Path | None, chain: tuple[str, ...]) -> tuple[d
         return data, base_dir or Path.cwd()
     if not isinstance(parent, str):
         raise ScenarioError("extends", f"must be a string, got {show(parent)}")
-    path = _resolve_source(parent, base_dir)
-    key = str(path.resolve())
-    if key in chain:
+    path = _source_path(parent, base_dir)
+    if str(path.resolve()) in chain:
         raise ScenarioError("extends", f"scenario files extend each other in a cycle: {path}")
-    parent_data, parent_dir = _expand(_read_toml(path), path.parent, (*chain, key))
-    merged = _merge(parent_data, data)
-    robot = merged.get("robot", {})  # a parent's robot path stays relative to its folder
-    if isinstance(robot, Mapping) and "path" in robot and "path" not in data.get("robot", {}):
-        p = Path(str(robot["path"]))
-        if not p.is_absolute():
-            merged["robot"] = dict(robot) | {"path": os.path.relpath(parent_dir / p, base_dir)}
-    return merged, base_dir or Path.cwd()
-
-
-def _set_path(data: dict, dotted: str, value: Any) -> None:
-    """Set ``data["a"]["b"] = value`` for ``dotted = "a.b"`` (creating tables)."""
-    keys = dotted.split(".")
-    node = data
-    for depth, key in enumerate(keys[:-1]):
-        node = node.setdefault(key, {})
-        if not isinstance(node, dict):
-            where = ".".join(keys[: depth + 1])
-            raise ScenarioError(where, f"must be a table to set {dotted}, got {show(node)}")
-    node[keys[-1]] = value
+    merged, parent_dir = _expand(_read_toml(path), path.parent, (*chain, str(path.resolve())))
+    robot = merged.get("robot")  # a parent's robot path stays relative to its folder
+    if isinstance(robot, Mapping) and not Path(str(robot.get("path", "/"))).is_absolute():
+        path = os.path.relpath(parent_dir / str(robot["path"]), base_dir)
+        merged["robot"] = dict(robot) | {"path": path}
+    return _merge(merged, data), base_dir or Path.cwd()
 
 
 def _compact(text: str) -> str:
@@ -144,6 +115,12 @@ def _compact(text: str) -> str:
         return line if len(line) <= 80 else m.group(0)
 
     return re.sub(r"\[\n((?:[ ]+[^\[\]{}\n]+,\n)+)[ ]*\]", join, text)
+
+
+def _thaw(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {k: _thaw(v) for k, v in obj.items()}
+    return [_thaw(v) for v in obj] if isinstance(obj, (list, tuple)) else obj
 
 
 @dataclass(frozen=True)
@@ -177,8 +154,8 @@ class Scenario:
 
     @classmethod
     def _checked(cls, data: Mapping, base_dir: Path, source: str | None) -> Scenario:
-        d = validate(data)
-        sections = {s: _freeze(d[s]) for s in _SECTIONS}
+        d = validate(data).model_dump(exclude_none=True)
+        sections = {s: freeze(d[s]) for s in _SECTIONS}
         return cls(d["name"], d["description"], **sections, base_dir=str(base_dir), source=source)
 
     def __hash__(self) -> int:
@@ -186,9 +163,8 @@ class Scenario:
 
     def to_dict(self) -> dict:
         """The scenario as plain dictionaries and lists (JSON-serialisable)."""
-        return {"name": self.name, "description": self.description} | {
-            s: _thaw(getattr(self, s)) for s in _SECTIONS
-        }
+        sections = {s: getattr(self, s) for s in _SECTIONS}
+        return _thaw({"name": self.name, "description": self.description} | sections)
 
     def to_toml(self, relative_to: str | os.PathLike | None = None) -> str:
         """The scenario as TOML text; ``load_scenario`` reads it back to an equal scenario.
@@ -199,9 +175,8 @@ class Scenario:
         """
         data = self.to_dict()
         if relative_to is not None and "path" in data["robot"]:
-            p = Path(data["robot"]["path"])
-            p = p if p.is_absolute() else Path(self.base_dir) / p
-            data["robot"]["path"] = os.path.relpath(p, relative_to)
+            path = Path(self.base_dir) / data["robot"]["path"]  # unchanged if absolute
+            data["robot"]["path"] = os.path.relpath(path, relative_to)
         header = f"# rasmc scenario {self.name!r} (resolved: every default written out)\n"
         return header + _compact(tomli_w.dumps(data))
 
@@ -210,16 +185,20 @@ class Scenario:
 
         Args:
             overrides: A nested mapping (``{"simulation": {"duration": 1.5}}``) or dotted
-                keys (``{"simulation.duration": 1.5}``).
+                keys (``{"simulation.duration": 1.5}``); tables on the way are created.
         """
         data = self.to_dict()
-        for key, value in overrides.items():
-            if "." in key:
-                _set_path(data, key, value)
-            elif isinstance(value, Mapping) and isinstance(data.get(key), Mapping):
-                data[key] = _merge(data[key], value)
-            else:
-                data[key] = value
+        for dotted, value in overrides.items():
+            *tables, last = dotted.split(".")
+            node = data
+            for depth, key in enumerate(tables):
+                node = node.setdefault(key, {})
+                if not isinstance(node, dict):
+                    where = ".".join(tables[: depth + 1])
+                    raise ScenarioError(where, f"must be a table to set {dotted}, got {show(node)}")
+            old = node.get(last)
+            mergeable = isinstance(value, Mapping) and isinstance(old, Mapping) and not tables
+            node[last] = _merge(old, value) if mergeable else value
         return Scenario._checked(data, Path(self.base_dir), self.source)
 
     @property
@@ -281,7 +260,7 @@ def load_scenario(
     elif isinstance(source, Mapping):
         scenario = Scenario._checked(*_expand(source, None, ()), None)
     else:
-        path = _resolve_source(source, None)
+        path = _source_path(source, None)
         data, base = _expand(_read_toml(path), path.parent, (str(path.resolve()),))
         scenario = Scenario._checked(data, base, str(source))
     return scenario.with_overrides(overrides) if overrides else scenario

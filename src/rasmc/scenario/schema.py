@@ -1,10 +1,9 @@
-"""The scenario schema: one pydantic model per section, and errors in the project's form.
+"""The scenario schema: one strict, closed pydantic model per table.
 
-Every model is strict (``"6"`` is not a number, ``true`` is not 1) and forbids unknown keys.
-:func:`validate` turns the first pydantic error into a
-:class:`~rasmc.exceptions.ScenarioError` that starts with the key's path and says what is
-allowed and what was given, e.g. ``controller.gamma: must be a positive number or a list of
-positive numbers, got -1``. ``rasmc schema`` prints :func:`json_schema`.
+:func:`validate` turns the first pydantic error into a :class:`~rasmc.exceptions.ScenarioError`
+naming the key's path, what is allowed and what was given, with a close match for a misspelt
+key. Given ``nv`` (when building), vectors must hold ``nv`` numbers. ``rasmc schema`` prints
+:func:`json_schema`.
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ import operator
 import typing
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     AfterValidator,
@@ -27,6 +26,7 @@ from pydantic import (
     Field,
     Tag,
     ValidationError,
+    ValidationInfo,
     WrapValidator,
     create_model,
     model_validator,
@@ -38,8 +38,7 @@ from rasmc.exceptions import ScenarioError
 
 __all__ = ["ScenarioModel", "json_schema", "show", "validate"]
 
-_HERE = "\0"  # replaced by "[<the table's path>]" when the error is reported
-_TAG = "\1"  # replaced by the table's type or kind
+_HERE = "\0"  # the table in a message: "[<its path>]" (with its type), or "the top level"
 
 
 def show(value: Any) -> str:
@@ -53,16 +52,11 @@ def show(value: Any) -> str:
     return repr(value) if isinstance(value, str) else str(value)
 
 
-def _freeze(obj: Any) -> Any:
+def freeze(obj: Any) -> Any:
+    """Read-only mappings and tuples all the way down."""
     if isinstance(obj, Mapping):
-        return MappingProxyType({k: _freeze(v) for k, v in obj.items()})
-    return tuple(_freeze(v) for v in obj) if isinstance(obj, (list, tuple)) else obj
-
-
-def _thaw(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {k: _thaw(v) for k, v in obj.items()}
-    return [_thaw(v) for v in obj] if isinstance(obj, (list, tuple)) else obj
+        return MappingProxyType({k: freeze(v) for k, v in obj.items()})
+    return tuple(freeze(v) for v in obj) if isinstance(obj, (list, tuple)) else obj
 
 
 def _err(msg: str, at: str = "") -> PydanticCustomError:
@@ -70,14 +64,22 @@ def _err(msg: str, at: str = "") -> PydanticCustomError:
     return PydanticCustomError("rasmc", "{msg}", {"msg": msg, "at": at})
 
 
-def _rule(text: str) -> WrapValidator:
-    """Report any failure of the wrapped type as ``must be <text>, got <value>``."""
+def _rule(text: str, size: str | None = None) -> WrapValidator:
+    """Report a failure as ``must be <text>, got <value>``.
 
-    def check(value: Any, handler: Any) -> Any:
+    With ``size``, a list must have as many items as the validation context says
+    (``{n}`` in ``text`` is then that number).
+    """
+
+    def check(value: Any, handler: Any, info: ValidationInfo) -> Any:
+        n = (info.context or {}).get(size)
         try:
-            return handler(value)
+            out = handler(value)
+            if n is None or not isinstance(out, list) or len(out) == n:
+                return out
         except ValidationError:
-            raise _err(f"must be {text}, got {show(value)}") from None
+            pass
+        raise _err(f"must be {text.format(n=f'{n} ' if n else '')}, got {show(value)}")
 
     return WrapValidator(check)
 
@@ -86,41 +88,44 @@ def _choice(*values: str) -> Any:
     return Annotated[Literal[values], _rule("one of " + ", ".join(map(repr, values)))]
 
 
-def _need(ok: bool) -> None:
-    if not ok:
-        raise ValueError("out of range")
+def _vec(item: Any, what: str) -> Any:
+    """``what`` ("a number") or a list of them, ``nv`` of them when building."""
+    items = Annotated[list[item], Field(min_length=1)]
+    return Annotated[item | items, _rule(f"{what} or a list of {{n}}{what[2:]}s", "nv")]
 
 
-def _one_list(value: Any) -> Any:
+def _need(test: Any) -> AfterValidator:
+    """Refuse a value for which ``test`` is false (the field's rule says what is allowed)."""
+
+    def check(value: Any) -> Any:
+        if not test(value):
+            raise ValueError("out of range")
+        return value
+
+    return AfterValidator(check)
+
+
+def _listed(value: Any) -> Any:
     return [value] if isinstance(value, (str, Mapping)) else value
 
 
 _F = Annotated[float, Field(allow_inf_nan=False)]
 _P = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 _N = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-_L = Field(min_length=1)
-Num = Annotated[_F, _rule("a number")]
 Pos = Annotated[_P, _rule("a positive number")]
 NonNeg = Annotated[_N, _rule("a non-negative number")]
 Int0 = Annotated[int, Field(ge=0), _rule("an integer >= 0")]
 Int1 = Annotated[int, Field(ge=1), _rule("an integer >= 1")]
 Bool = Annotated[bool, _rule("true or false")]
 Str = Annotated[str, _rule("a string")]
-Vec = Annotated[_F | Annotated[list[_F], _L], _rule("a number or a list of numbers")]
-PosVec = Annotated[
-    _P | Annotated[list[_P], _L], _rule("a positive number or a list of positive numbers")
-]
-NonNegVec = Annotated[
-    _N | Annotated[list[_N], _L],
-    _rule("a non-negative number or a list of non-negative numbers"),
-]
-List = Annotated[list[_F], _L, _rule("a list of numbers")]
-NonNegList = Annotated[list[_N], _L, _rule("a list of non-negative numbers")]
-Names = Annotated[
-    list[Annotated[str, Field(min_length=1)]], BeforeValidator(_one_list), _rule("a list of names")
-]
+Vec = _vec(_F, "a number")
+PosVec = _vec(_P, "a positive number")
+NonNegVec = _vec(_N, "a non-negative number")
+List = Annotated[list[_F], Field(min_length=1), _rule("a list of {n}numbers", "nv")]
+Name = Annotated[str, Field(min_length=1)]
+Names = Annotated[list[Name], BeforeValidator(_listed), _rule("a list of names")]
 Values = Annotated[  # θ̂ values: "nominal", one per parameter, or name = value
-    Literal["nominal"] | Annotated[list[_F], _L] | dict[str, _F],
+    Literal["nominal"] | Annotated[list[_F], Field(min_length=1)] | dict[str, _F],
     _rule('"nominal", a list of numbers or a table name = value'),
 ]
 
@@ -143,10 +148,9 @@ Tree = Annotated[_F | list[_F | list[_F]], WrapValidator(_tree)]
 
 
 class Table(BaseModel):
-    """A TOML table: strict, closed (unknown keys are refused with close matches)."""
+    """A TOML table: strict, closed (an unknown key is refused with a close match)."""
 
     model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
-    where: ClassVar[str] = ""  # how messages name this table (default "[<path>]")
 
     @model_validator(mode="before")
     @classmethod
@@ -158,23 +162,38 @@ class Table(BaseModel):
             if key not in allowed:
                 close = difflib.get_close_matches(str(key), allowed, n=1)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
-                where = cls.where or _HERE
-                msg = f"unknown key{hint}; valid keys in {where}: {', '.join(allowed)}"
+                msg = f"unknown key{hint}; valid keys in {_HERE}: {', '.join(allowed)}"
                 raise _err(msg, f".{key}")
         return data
 
 
-def _union(key: str, default: str | None, *models: type[Table]) -> Any:
-    """A union chosen by the value of ``key`` (``default`` when the table leaves it out)."""
+def _union(key: str, default: str, *models: type[Table]) -> Any:
+    """One of ``models``, chosen by the table's ``key`` (``default`` when it leaves it out)."""
 
     def tag(v: Any) -> str | None:
         if isinstance(v, BaseModel):
-            return f"={key}={getattr(v, key, None) or ''}"
-        return f"={key}={v.get(key, default or '')}" if isinstance(v, Mapping) else None
+            v = {key: getattr(v, key) or ""}
+        return f"={key}={v.get(key, default)}" if isinstance(v, Mapping) else None
 
     tags = [typing.get_args(m.model_fields[key].annotation)[0] or "" for m in models]
     members = [Annotated[m, Tag(f"={key}={t}")] for m, t in zip(models, tags, strict=True)]
     return Annotated[functools.reduce(operator.or_, members), Discriminator(tag)]
+
+
+def _kinds(key: str, table: str, **kinds: dict[str, Any]) -> Any:
+    """A closed table per kind, chosen by ``key``; a field is ``T`` (required) or ``(T, d)``."""
+    models = []
+    for kind, fields in kinds.items():
+        spec = {
+            k: (v[0] if v[1] is not None else v[0] | None, v[1])
+            if isinstance(v, tuple)
+            else (v, ...)
+            for k, v in fields.items()
+        }
+        models.append(
+            create_model(f"{table}_{kind}", __base__=Table, **{key: (Literal[kind], ...)}, **spec)
+        )
+    return _union(key, "", *models)
 
 
 # ------------------------------------------------------------------------ [robot]
@@ -214,10 +233,11 @@ class Payload(Table):
         Field([0.0, 0.0, 0.0], description="centre of mass in the frame [m]")
     )
     inertia: Annotated[
-        list[_F],
-        AfterValidator(lambda x: _need(len(x) in (3, 6)) or x),
-        _rule("a list of 3 or 6 numbers"),
-    ] = Field([0.0, 0.0, 0.0], description="about the CoM [kg·m²]: 3 (diagonal) or 6 numbers")
+        list[_F], _need(lambda x: len(x) in (3, 6)), _rule("a list of 3 or 6 numbers")
+    ] = Field(
+        [0.0, 0.0, 0.0],
+        description="about the CoM [kg·m²]: Ixx, Iyy, Izz or Ixx, Ixy, Iyy, Ixz, Iyz, Izz",
+    )
     frame: Str | None = None
     pick_up_time: NonNeg = Field(0.0, description="[s]: carried from then on")
     drop_time: NonNeg | None = Field(None, description="[s]: released then")
@@ -230,26 +250,9 @@ class Payload(Table):
         return self
 
 
-def _kinds(key: str, what: str, **kinds: dict[str, Any]) -> Any:
-    """One closed table per kind, chosen by ``key``; a field is ``T`` (required) or ``(T, d)``."""
-    models = []
-    for kind, fields in kinds.items():
-        spec = {
-            k: (v[0] if v[1] is not None else v[0] | None, v[1])
-            if isinstance(v, tuple)
-            else (v, ...)
-            for k, v in fields.items()
-        }
-        name = f"{what.split()[1]}_{kind}"
-        model = create_model(name, __base__=Table, **{key: (Literal[kind], ...)}, **spec)
-        model.where = f"{what} \1"
-        models.append(model)
-    return _union(key, None, *models)
-
-
-Disturbance = _kinds(
+Disturbance = _kinds(  # the keys of rasmc.disturbances (without nv)
     "type",
-    "a disturbance of type",
+    "disturbance",
     zero={},
     constant={"value": Vec, "t_start": (NonNeg, None)},
     sinusoidal={
@@ -276,19 +279,19 @@ class Plant(Table):
     coulomb_smoothing: NonNeg = Field(0.0, description="[rad/s]: ξ tanh(q̇/ε) (0: ξ sgn(q̇))")
     noise: Noise = Noise()
     payload: Payload | None = None
-    disturbance: Annotated[list[Disturbance], BeforeValidator(_one_list)] = Field(
+    disturbance: Annotated[list[Disturbance], BeforeValidator(_listed)] = Field(
         [], description="input disturbances d(t, q, q̇), summed"
     )
 
 
 # -------------------------------------------------------------------- [reference]
-_POSTURE = (  # q, q0/q1 or the waypoints are offsets from this posture
+_POSTURE = (
     _choice("mid_range", "reference"),
     Field(None, description="positions are offsets from the mid-range or reference posture"),
 )
-Reference = _kinds(
+Reference = _kinds(  # the keys of rasmc.trajectories (exciting: FourierSeries.exciting)
     "kind",
-    "a reference of kind",
+    "reference",
     constant={
         "q": (Tree, Field(None, description="default: the robot's reference posture")),
         "posture": _POSTURE,
@@ -300,7 +303,7 @@ Reference = _kinds(
         "phase": (Tree, None),
     },
     fourier_series=dict.fromkeys(("offset", "a", "b", "base_frequency_hz"), Tree),
-    exciting={  # FourierSeries.exciting: a random exciting motion inside the limits
+    exciting={
         **dict.fromkeys(
             ("lower", "upper", "velocity", "acceleration", "base_frequency_hz", "margin", "center"),
             (Tree, None),
@@ -314,7 +317,7 @@ Reference = _kinds(
 # ------------------------------------------------------------------- [controller]
 CoriolisBound = _kinds(  # f_ij of eq. (21)
     "type",
-    "a Coriolis bound of type",
+    "coriolis_bound",
     nominal=dict.fromkeys(("margin", "floor"), (NonNeg, None)),
     paper_two_link={"eta_bar": (NonNeg, None)},
     zero={},
@@ -324,20 +327,10 @@ CoriolisBound = _kinds(  # f_ij of eq. (21)
 class Segment(Table):
     """A segment of the disturbance bound (d¹, d², d³) of eq. (9), from ``t_start`` on."""
 
-    where: ClassVar[str] = "a disturbance-bound segment"
     t_start: NonNeg = 0.0
     d1: NonNegVec = 0.0
     d2: NonNegVec = 0.0
     d3: NonNegVec = 0.0
-
-
-Gamma = Annotated[
-    _P | Annotated[list[_P], _L] | Annotated[list[Annotated[list[_F], _L]], _L],
-    _rule("a positive number or a list of positive numbers (or an L×L SPD matrix)"),
-]
-
-
-_GAINS = {"c": 3.0, "gamma": 0.05, "delta": 2.0}  # the defaults once any gain is given
 
 
 class Rasmc(Table):
@@ -347,11 +340,18 @@ class Rasmc(Table):
     gain is designed from the nominal model (:func:`rasmc.design.design`).
     """
 
-    where: ClassVar[str] = "[controller] of type \1"
     type: Literal["rasmc"] = "rasmc"
     form: _choice("boundary_layer", "sign") = "boundary_layer"
     c: PosVec | None = Field(None, description="C_s > 0 [1/s] (eq. 8); default 3 if any gain")
-    gamma: Gamma | None = Field(None, description="Γ (eq. 12): a number, L numbers, an L×L matrix")
+    gamma: (
+        Annotated[
+            _P
+            | Annotated[list[_P], Field(min_length=1)]
+            | list[Annotated[list[_F], Field(min_length=1)]],
+            _rule("a positive number or a list of positive numbers (or an L×L SPD matrix)"),
+        ]
+        | None
+    ) = Field(None, description="Γ (eq. 12): a number, L numbers, an L×L matrix")
     delta: PosVec | None = Field(None, description="δ > 0 [N·m] (eq. 21); default 2 if any gain")
     phi: PosVec | None = Field(None, description="boundary layer φ > 0 [rad/s] (eq. 23)")
     precision: Pos | None = Field(None, description="designed gains: target |e_i| [rad]")
@@ -361,21 +361,21 @@ class Rasmc(Table):
     theta_hat_E0: Values = "nominal"
     adapt: Bool = Field(True, description="false freezes θ̂_E")
     coriolis_bound: CoriolisBound | None = None
-    disturbance_bound: Annotated[list[Segment], BeforeValidator(_one_list)] = []
+    disturbance_bound: Annotated[list[Segment], BeforeValidator(_listed)] = []
 
     @model_validator(mode="before")
     @classmethod
     def _given_gains(cls, d: Any) -> Any:
-        if not isinstance(d, Mapping):
-            return d
-        given = any(k in d for k in ("c", "gamma", "delta", "phi"))
-        return _GAINS | dict(d) if given or d.get("form") == "sign" else d
+        given = isinstance(d, Mapping) and (
+            {"c", "gamma", "delta", "phi"} & set(d) or d.get("form") == "sign"
+        )
+        return {"c": 3.0, "gamma": 0.05, "delta": 2.0} | dict(d) if given else d
 
     @model_validator(mode="after")
     def _check(self) -> Rasmc:
-        if isinstance(self.gamma, list) and isinstance(self.gamma[0], list):
-            if any(len(r) != len(self.gamma) for r in self.gamma):
-                raise _err(f"must be a square matrix of numbers, got {show(self.gamma)}", ".gamma")
+        g = self.gamma
+        if isinstance(g, list) and isinstance(g[0], list) and any(len(r) != len(g) for r in g):
+            raise _err(f"must be a square matrix of numbers, got {show(g)}", ".gamma")
         if self.form == "boundary_layer" and self.phi is None and self.c is not None:
             raise _err(
                 "is required when controller.form = 'boundary_layer' and gains are given (the "
@@ -384,24 +384,19 @@ class Rasmc(Table):
                 ".phi",
             )
         if self.form == "sign" and self.phi is not None:
-            raise _err(
-                "must not be given when controller.form = 'sign'; remove it, or set "
-                "form = 'boundary_layer'",
-                ".phi",
-            )
-        last = -math.inf
-        for i, seg in enumerate(self.disturbance_bound):
-            if seg.t_start <= last:
-                msg = f"must be later than the previous segment's t_start = {last}"
-                raise _err(f"{msg}, got {seg.t_start}", f".disturbance_bound[{i}].t_start")
-            last = seg.t_start
+            msg = "must not be given when controller.form = 'sign'; remove it, or set form = "
+            raise _err(msg + "'boundary_layer'", ".phi")
+        times = [s.t_start for s in self.disturbance_bound]
+        for i in range(1, len(times)):
+            if times[i] <= times[i - 1]:
+                msg = f"must be later than the previous segment's t_start = {times[i - 1]}"
+                raise _err(f"{msg}, got {times[i]}", f".disturbance_bound[{i}].t_start")
         return self
 
 
 class ComputedTorque(Table):
     """Computed torque on the nominal model or on the adaptive controller's estimates."""
 
-    where: ClassVar[str] = "[controller] of type \1"
     type: Literal["computed_torque"]
     kp: PosVec = Field(9.0, description="[1/s²]")
     kd: PosVec = Field(6.0, description="[1/s]")
@@ -421,7 +416,7 @@ class Explicit(Table):
     robust: Names | None = Field(None, description="default: every parameter not estimated")
     robust_nominal: Values = "nominal"
     robust_bound: Annotated[
-        _N | Annotated[list[_N], _L] | dict[str, _N],
+        _N | Annotated[list[_N], Field(min_length=1)] | dict[str, _N],
         _rule("a non-negative number, a list of them or a table name = value"),
     ] = 0.0
 
@@ -432,8 +427,10 @@ class Explicit(Table):
         return self
 
 
-class _Helper(Table):
-    where: ClassVar[str] = "[partition] with helper = \1"
+class DefaultHelper(Table):
+    """:func:`rasmc.partitions.default_partition` on the base set, with its arguments."""
+
+    helper: Literal["default"]
     parameterization: _choice("base") = "base"
     relative_uncertainty: NonNeg | None = None
     friction: _choice("robust", "estimated") | None = None
@@ -441,19 +438,17 @@ class _Helper(Table):
     coulomb_bound: NonNeg | None = None
 
 
-class DefaultHelper(_Helper):
-    helper: Literal["default"]
+class EstimateLinks(DefaultHelper):
+    """:func:`rasmc.partitions.estimate_links` on the base set, with its arguments."""
 
-
-class EstimateLinks(_Helper):
     helper: Literal["estimate_links"]
     links: Annotated[
-        list[Annotated[str, Field(min_length=1)] | int],
+        list[Name | int],
         BeforeValidator(lambda v: [v] if isinstance(v, (str, int)) else v),
-        _L,
+        Field(min_length=1),
         _rule(
-            '"payload" (the link carrying plant.payload), or a list of link names, '
-            "joint names or link indices (-1: the last link)"
+            '"payload" (the link carrying plant.payload), or a list of link names, joint names '
+            "or link indices (-1: the last link)"
         ),
     ]
     absolute_floor: NonNeg | None = None
@@ -482,9 +477,6 @@ class Simulation(Table):
         return self
 
 
-_WINDOW = "a list [t_start, t_end] of two non-negative numbers with t_start < t_end"
-
-
 class Outputs(Table):
     """What the result folder gets besides result.npz and scenario.json."""
 
@@ -493,21 +485,20 @@ class Outputs(Table):
         Annotated[
             list[_N],
             Field(min_length=2, max_length=2),
-            AfterValidator(lambda w: _need(w[0] < w[1]) or w),
-            _rule(_WINDOW),
+            _need(lambda w: w[0] < w[1]),
+            _rule("a list [t_start, t_end] of two non-negative numbers with t_start < t_end"),
         ]
         | None
     ) = Field(None, description="[s]; default: the last sixth of the run")
     compare_label: Str = "compare"
-    compare_max_abs_error: NonNegList | None = Field(
-        None, description="[rad]: printed next to the window's max |e_i|"
+    compare_max_abs_error: Annotated[list[_N], _rule("a list of non-negative numbers")] | None = (
+        Field(None, description="[rad]: printed next to the window's max |e_i|")
     )
 
 
 class ScenarioModel(Table):
     """A whole scenario file (``extends`` is resolved before validation)."""
 
-    where: ClassVar[str] = "the top level"
     name: Str = "scenario"
     description: Str = ""
     extends: Str | None = Field(None, exclude=True, description="a preset or a file")
@@ -515,56 +506,42 @@ class ScenarioModel(Table):
     plant: Plant = Plant()
     reference: Reference
     controller: _union("type", "rasmc", Rasmc, ComputedTorque) = Field({}, validate_default=True)
-    partition: _union("helper", None, Explicit, DefaultHelper, EstimateLinks) = Explicit()
+    partition: _union("helper", "", Explicit, DefaultHelper, EstimateLinks) = Explicit()
     simulation: Simulation = Simulation()
     outputs: Outputs = Outputs()
 
 
-def _path(loc: tuple) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif not str(part).startswith("="):  # a union's tag
-            out += f".{part}"
-    return out.lstrip(".")
+def _message(e: Mapping[str, Any]) -> tuple[str, str]:
+    """The key path and the message of a pydantic error (union tags are ``"=key=value"``)."""
+    loc, ctx = e["loc"], e.get("ctx") or {}
+    keys = [p for p in loc if not str(p).startswith("=")]
+    path = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in keys).lstrip(".")
+    if e["type"] == "rasmc":  # a table of a union is named with its type
+        last = str(loc[-1]) if loc else ""
+        key, _, tag = last[1:].partition("=")
+        kind = f" with {key} = {tag!r}" if last.startswith("=") and tag else ""
+        where = f"[{path}]{kind}" if path else "the top level"
+        return (path + ctx["at"]).lstrip("."), ctx["msg"].replace(_HERE, where)
+    if e["type"] == "union_tag_invalid":
+        key, given = ctx["tag"][1:].split("=", 1)
+        allowed = [t.strip("'").split("=")[-1] for t in ctx["expected_tags"].split(", ")]
+        msg = "must be one of " + ", ".join(repr(t) for t in allowed if t)
+        return f"{path}.{key}".lstrip("."), f"{msg}, got {given!r}" if given else "is required"
+    if e["type"] == "union_tag_not_found":
+        return path, f"must be a table [{path}], got {show(e['input'])}"
+    return path, "is required" if e["type"] == "missing" else e["msg"]
 
 
-def validate(data: Mapping[str, Any]) -> dict:
-    """Check a (merged) scenario mapping; return it with every default filled in.
+def validate(data: Mapping[str, Any], **context: Any) -> ScenarioModel:
+    """The checked scenario model of a (merged) mapping; ``context``: ``nv`` sizes vectors.
 
     Raises:
         ScenarioError: for the first problem, naming the key's path.
     """
     try:
-        model = ScenarioModel.model_validate(data)
+        return ScenarioModel.model_validate(data, context=context)
     except ValidationError as exc:
-        e = exc.errors(include_url=False)[0]
-        path, ctx = _path(e["loc"]), e.get("ctx") or {}
-        if e["type"] == "rasmc":
-            table, path = path, (path + ctx["at"]).lstrip(".")
-            table = table if ctx["at"].startswith(".") else path
-            msg = ctx["msg"].replace(_HERE, f"[{table}]" if table else "the top level")
-        elif e["type"] == "missing":
-            msg = "is required"
-        elif e["type"] == "union_tag_invalid":
-            key, given = ctx["tag"][1:].split("=", 1)
-            expected = [t.strip("'").split("=")[-1] for t in ctx["expected_tags"].split(", ")]
-            path += f".{key}" if path else key
-            msg = "must be one of " + ", ".join(repr(t) for t in expected if t)
-            msg = f"{msg}, got {given!r}" if given else "is required"
-        elif e["type"] == "union_tag_not_found":
-            msg = f"must be a table [{path}], got {show(e['input'])}"
-        else:  # pragma: no cover - every field carries a rule
-            msg = e["msg"]
-        msg = msg.replace(_TAG, repr(_tag_of(e["loc"])))
-        raise ScenarioError(path, msg) from None
-    return model.model_dump(exclude_none=True)
-
-
-def _tag_of(loc: tuple) -> str:
-    tags = [str(p).split("=")[-1] for p in loc if str(p).startswith("=")]
-    return tags[-1] if tags else ""
+        raise ScenarioError(*_message(exc.errors(include_url=False)[0])) from None
 
 
 def json_schema() -> dict:
