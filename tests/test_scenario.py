@@ -248,7 +248,11 @@ LOAD_ERRORS = [
         "reference.t1: is required",
         "",
     ),
-    (with_("reference.q", ["a", 0.0]), "reference.q[0]: must be a number", ""),
+    (
+        with_("reference.q", ["a", 0.0]),
+        "reference.q: must be a number or a list (of lists) of numbers",
+        "got ['a', 0.0]",
+    ),
     (
         with_("plant.disturbance", [{"type": "sinusoidal", "amplitude": 1, "omega": 1}, {}]),
         "plant.disturbance[1].type: is required",

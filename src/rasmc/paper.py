@@ -229,19 +229,9 @@ def _write_files(run: PaperRun, d: Path, figures: bool, example: int) -> None:
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     (d / "table.txt").write_text(run.table() + "\n")
     if figures:
-        from rasmc import plots
+        from rasmc.plots import save_figures
 
-        fig = plots.plot_result(
-            result, d / "figure.png", title=f"Paper Example {example} reproduced by rasmc"
-        )
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-        for panel in plots.PANELS:
-            ax = plots.plot_panel(result, panel)
-            ax.figure.tight_layout()
-            ax.figure.savefig(d / f"{panel}.png", dpi=110)
-            plt.close(ax.figure)
+        save_figures(result, d, title=f"Paper Example {example} reproduced by rasmc")
 
 
 def computed_torque_baseline(example: int = 1, *, exact: bool = False) -> ComputedTorque:

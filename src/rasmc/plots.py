@@ -15,7 +15,14 @@ import numpy as np
 
 from rasmc.results import SimulationResult
 
-__all__ = ["PANELS", "plot_comparison", "plot_lyapunov", "plot_panel", "plot_result"]
+__all__ = [
+    "PANELS",
+    "plot_comparison",
+    "plot_lyapunov",
+    "plot_panel",
+    "plot_result",
+    "save_figures",
+]
 
 #: The paper's panels, in order: (a) … (e).
 PANELS = ("position_errors", "velocity_errors", "sliding", "estimates", "torques")
@@ -94,6 +101,16 @@ def plot_result(
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
+
+
+def save_figures(result: SimulationResult, folder: str | os.PathLike, title: str | None = None):
+    """Write ``figure.png`` (:func:`plot_result`) and one PNG per panel into ``folder``."""
+    plt.close(plot_result(result, os.path.join(folder, "figure.png"), title=title))
+    for panel in PANELS:
+        ax = plot_panel(result, panel)
+        ax.figure.tight_layout()
+        ax.figure.savefig(os.path.join(folder, f"{panel}.png"), dpi=110)
+        plt.close(ax.figure)
 
 
 def plot_lyapunov(result: SimulationResult, path=None, ax=None):

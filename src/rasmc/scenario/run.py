@@ -1,17 +1,8 @@
 """Run a scenario: simulate, measure, and write the result folder.
 
-``metrics.json`` (all errors in rad or m, velocities in rad/s, torques in N·m):
-
-- ``whole_run``: :meth:`~rasmc.results.SimulationResult.metrics` over every sample,
-  ``t = 0..T`` (its ``window`` says which).
-- ``window``: the same over ``outputs.metrics_window`` (default: the last sixth of the
-  run), the steady state; ``window.max_abs_error`` is the tracking precision.
-  ``window_fallback`` is set when the asked window holds no sample (a shortened run).
-- ``reaching_time_s``: first time after which every ``|s_i| <= φ_i`` (boundary layer).
-- ``theta_hat_final``, ``theta_true``, ``estimated``: θ̂_E at the end, the plant's θ_E.
-- ``health``: the verdict over the window (:func:`rasmc.health.assess`); ``design``: the
-  designed gains and their reasons, when the scenario gives none.
-- ``completed``, ``steps``, ``wall_time_s``.
+``metrics.json`` holds :meth:`~rasmc.results.SimulationResult.metrics` over the whole run
+(``whole_run``) and over ``outputs.metrics_window`` (``window``), the reaching time, θ̂_E at
+the end, the health verdict and the designed gains; ``docs/SCENARIOS.md`` lists every key.
 """
 
 from __future__ import annotations
@@ -139,18 +130,11 @@ def _write_files(run: ScenarioRun, figures: bool, d: Path) -> None:
     if figures and run.result.n_steps > 1:
         import matplotlib
 
-        if "matplotlib.pyplot" not in sys.modules:
+        if "matplotlib.pyplot" not in sys.modules:  # headless unless pyplot is in use
             matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from rasmc.plots import save_figures
 
-        from rasmc import plots
-
-        plt.close(plots.plot_result(run.result, d / "figure.png", title=run.scenario.name))
-        for panel in plots.PANELS:
-            ax = plots.plot_panel(run.result, panel)
-            ax.figure.tight_layout()
-            ax.figure.savefig(d / f"{panel}.png", dpi=110)
-            plt.close(ax.figure)
+        save_figures(run.result, d, title=run.scenario.name)
 
 
 def run_scenario(

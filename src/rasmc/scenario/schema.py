@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import difflib
 import functools
-import math
 import operator
 import typing
 from collections.abc import Mapping
@@ -128,23 +127,28 @@ Values = Annotated[  # θ̂ values: "nominal", one per parameter, or name = valu
     Literal["nominal"] | Annotated[list[_F], Field(min_length=1)] | dict[str, _F],
     _rule('"nominal", a list of numbers or a table name = value'),
 ]
-
-
-def _tree(value: Any, handler: Any) -> Any:
-    """A number or a nested list of numbers; a bad element is named by its index."""
-
-    def walk(x: Any, at: str) -> None:
-        if isinstance(x, list) and x:
-            for i, v in enumerate(x):
-                walk(v, f"{at}[{i}]")
-        elif isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-            raise _err(f"must be a number, got {show(x)}", at)
-
-    walk(value, "")
-    return handler(value)
-
-
-Tree = Annotated[_F | list[_F | list[_F]], WrapValidator(_tree)]
+Tree = Annotated[_F | list[_F | list[_F]], _rule("a number or a list (of lists) of numbers")]
+Gamma = Annotated[
+    _P | Annotated[list[_P], Field(min_length=1)] | list[Annotated[list[_F], Field(min_length=1)]],
+    _rule("a positive number or a list of positive numbers (or an L×L SPD matrix)"),
+]
+Links = Annotated[
+    list[Name | int],
+    BeforeValidator(lambda v: [v] if isinstance(v, (str, int)) else v),
+    Field(min_length=1),
+    _rule(
+        '"payload" (the link carrying plant.payload), or a list of link names, joint names '
+        "or link indices (-1: the last link)"
+    ),
+]
+Window = Annotated[
+    list[_N],
+    Field(min_length=2, max_length=2),
+    _need(lambda w: w[0] < w[1]),
+    _rule("a list [t_start, t_end] of two non-negative numbers with t_start < t_end"),
+]
+Inertia = Annotated[list[_F], _need(lambda x: len(x) in (3, 6)), _rule("a list of 3 or 6 numbers")]
+Point = Annotated[list[_F], Field(min_length=3, max_length=3), _rule("a list of 3 numbers")]
 
 
 class Table(BaseModel):
@@ -229,15 +233,8 @@ class Payload(Table):
     """An unknown load rigidly attached to a frame (default: the end effector)."""
 
     mass: Pos = Field(description="[kg]")
-    com: Annotated[list[_F], Field(min_length=3, max_length=3), _rule("a list of 3 numbers")] = (
-        Field([0.0, 0.0, 0.0], description="centre of mass in the frame [m]")
-    )
-    inertia: Annotated[
-        list[_F], _need(lambda x: len(x) in (3, 6)), _rule("a list of 3 or 6 numbers")
-    ] = Field(
-        [0.0, 0.0, 0.0],
-        description="about the CoM [kg·m²]: Ixx, Iyy, Izz or Ixx, Ixy, Iyy, Ixz, Iyz, Izz",
-    )
+    com: Point = Field([0.0, 0.0, 0.0], description="centre of mass in the frame [m]")
+    inertia: Inertia = Field([0.0] * 3, description="about the CoM [kg·m²]: 3 (diagonal) or 6")
     frame: Str | None = None
     pick_up_time: NonNeg = Field(0.0, description="[s]: carried from then on")
     drop_time: NonNeg | None = Field(None, description="[s]: released then")
@@ -343,15 +340,7 @@ class Rasmc(Table):
     type: Literal["rasmc"] = "rasmc"
     form: _choice("boundary_layer", "sign") = "boundary_layer"
     c: PosVec | None = Field(None, description="C_s > 0 [1/s] (eq. 8); default 3 if any gain")
-    gamma: (
-        Annotated[
-            _P
-            | Annotated[list[_P], Field(min_length=1)]
-            | list[Annotated[list[_F], Field(min_length=1)]],
-            _rule("a positive number or a list of positive numbers (or an L×L SPD matrix)"),
-        ]
-        | None
-    ) = Field(None, description="Γ (eq. 12): a number, L numbers, an L×L matrix")
+    gamma: Gamma | None = Field(None, description="Γ (eq. 12): a number, L numbers, an L×L matrix")
     delta: PosVec | None = Field(None, description="δ > 0 [N·m] (eq. 21); default 2 if any gain")
     phi: PosVec | None = Field(None, description="boundary layer φ > 0 [rad/s] (eq. 23)")
     precision: Pos | None = Field(None, description="designed gains: target |e_i| [rad]")
@@ -442,15 +431,7 @@ class EstimateLinks(DefaultHelper):
     """:func:`rasmc.partitions.estimate_links` on the base set, with its arguments."""
 
     helper: Literal["estimate_links"]
-    links: Annotated[
-        list[Name | int],
-        BeforeValidator(lambda v: [v] if isinstance(v, (str, int)) else v),
-        Field(min_length=1),
-        _rule(
-            '"payload" (the link carrying plant.payload), or a list of link names, joint names '
-            "or link indices (-1: the last link)"
-        ),
-    ]
+    links: Links
     absolute_floor: NonNeg | None = None
     extra_estimated: Names | None = None
 
@@ -481,15 +462,9 @@ class Outputs(Table):
     """What the result folder gets besides result.npz and scenario.json."""
 
     figures: Bool = Field(True, description="write figure.png and one PNG per panel")
-    metrics_window: (
-        Annotated[
-            list[_N],
-            Field(min_length=2, max_length=2),
-            _need(lambda w: w[0] < w[1]),
-            _rule("a list [t_start, t_end] of two non-negative numbers with t_start < t_end"),
-        ]
-        | None
-    ) = Field(None, description="[s]; default: the last sixth of the run")
+    metrics_window: Window | None = Field(
+        None, description="[s]; default: the last sixth of the run"
+    )
     compare_label: Str = "compare"
     compare_max_abs_error: Annotated[list[_N], _rule("a list of non-negative numbers")] | None = (
         Field(None, description="[rad]: printed next to the window's max |e_i|")
