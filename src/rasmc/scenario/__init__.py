@@ -1,19 +1,11 @@
-r"""Scenario files: one TOML file describes a whole closed-loop run.
+r"""Scenario files: one TOML file describes a whole closed-loop run (``docs/SCENARIOS.md``).
 
-A scenario names the robot, the true plant (friction, payload, disturbances, noise), the
-reference, the controller and its parameter partition, and the simulation settings.
-:func:`load_scenario` reads and checks it against the schema (:mod:`.schema`, pydantic
-models; ``rasmc schema`` prints it as JSON Schema for editors); :meth:`Scenario.build`
-turns it into the library's objects (:mod:`.build`); and :func:`run_scenario` runs it and
-writes the result folder (:mod:`.run`). The paper's two examples ship as presets
-(``rasmc/presets/paper_example1.toml``, ``paper_example2.toml``), loadable by name.
-
-A file may start from another with ``extends = "paper_example1"`` (a preset or a file
-relative to this one): tables merge key by key, lists replace, and a table whose
-``type``/``kind``/``helper`` changes is replaced whole. Vectors are a number (every
-joint) or a list of ``nv`` numbers. Errors are :class:`~rasmc.exceptions.ScenarioError`
-starting with the key's path, e.g. ``controller.gamma: must be a positive number or a
-list of 3 positive numbers, got -1``.
+:func:`load_scenario` reads a file or a preset (``paper_example1``, ...), follows
+``extends`` and checks it against the schema (:mod:`.schema`; ``rasmc schema`` prints it);
+:meth:`Scenario.build` makes the library's objects (:mod:`.build`); :func:`run_scenario`
+runs it and writes the result folder (:mod:`.run`). Errors are
+:class:`~rasmc.exceptions.ScenarioError` starting with the key's path, e.g.
+``controller.gamma: must be a positive number or a list of 3 positive numbers, got -1``.
 """
 
 from rasmc.scenario.build import ScenarioObjects

@@ -32,15 +32,10 @@ __all__ = ["ScenarioObjects", "build"]
 class ScenarioObjects:
     """What :meth:`Scenario.build` makes: everything :func:`rasmc.simulation.simulate` needs.
 
-    Attributes:
-        scenario: The scenario it was built from.
-        robot: The controller's nominal model.
-        plant: The true system (friction overrides, payload events, disturbance, noise).
-        reference: The reference trajectory.
-        controller: The controller (built from ``robot`` only).
-        partition: The parameter partition (``None`` for computed torque on the robot model).
-        simulate_kwargs: ``duration``, ``q0``, ``v0``, ``control_period``, ``substeps``,
-            ``integrator`` (and ``max_velocity``) for ``simulate``.
+    ``robot`` is the controller's nominal model, ``plant`` the true system, ``controller``
+    is built from ``robot`` only, ``partition`` is ``None`` for computed torque on the robot
+    model, and ``simulate_kwargs`` holds ``duration``, ``q0``, ``v0``, ``control_period``,
+    ``substeps``, ``integrator`` (and ``max_velocity``).
     """
 
     scenario: Scenario
