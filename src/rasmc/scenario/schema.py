@@ -37,6 +37,7 @@ from rasmc.exceptions import ScenarioError
 
 __all__ = ["ScenarioModel", "json_schema", "show", "validate"]
 
+_L = Field(min_length=1)  # a list must not be empty
 _HERE = "\0"  # the table in a message: "[<its path>]" (with its type), or "the top level"
 
 
@@ -89,7 +90,7 @@ def _choice(*values: str) -> Any:
 
 def _vec(item: Any, what: str) -> Any:
     """``what`` ("a number") or a list of them, ``nv`` of them when building."""
-    items = Annotated[list[item], Field(min_length=1)]
+    items = Annotated[list[item], _L]
     return Annotated[item | items, _rule(f"{what} or a list of {{n}}{what[2:]}s", "nv")]
 
 
@@ -120,22 +121,22 @@ Str = Annotated[str, _rule("a string")]
 Vec = _vec(_F, "a number")
 PosVec = _vec(_P, "a positive number")
 NonNegVec = _vec(_N, "a non-negative number")
-List = Annotated[list[_F], Field(min_length=1), _rule("a list of {n}numbers", "nv")]
-Name = Annotated[str, Field(min_length=1)]
+List = Annotated[list[_F], _L, _rule("a list of {n}numbers", "nv")]
+Name = Annotated[str, _L]
 Names = Annotated[list[Name], BeforeValidator(_listed), _rule("a list of names")]
 Values = Annotated[  # θ̂ values: "nominal", one per parameter, or name = value
-    Literal["nominal"] | Annotated[list[_F], Field(min_length=1)] | dict[str, _F],
+    Literal["nominal"] | Annotated[list[_F], _L] | dict[str, _F],
     _rule('"nominal", a list of numbers or a table name = value'),
 ]
 Tree = Annotated[_F | list[_F | list[_F]], _rule("a number or a list (of lists) of numbers")]
 Gamma = Annotated[
-    _P | Annotated[list[_P], Field(min_length=1)] | list[Annotated[list[_F], Field(min_length=1)]],
+    _P | Annotated[list[_P], _L] | Annotated[list[Annotated[list[_F], _L]], _L],
     _rule("a positive number or a list of positive numbers (or an L×L SPD matrix)"),
 ]
 Links = Annotated[
     list[Name | int],
     BeforeValidator(lambda v: [v] if isinstance(v, (str, int)) else v),
-    Field(min_length=1),
+    _L,
     _rule(
         '"payload" (the link carrying plant.payload), or a list of link names, joint names '
         "or link indices (-1: the last link)"
@@ -234,7 +235,9 @@ class Payload(Table):
 
     mass: Pos = Field(description="[kg]")
     com: Point = Field([0.0, 0.0, 0.0], description="centre of mass in the frame [m]")
-    inertia: Inertia = Field([0.0] * 3, description="about the CoM [kg·m²]: 3 (diagonal) or 6")
+    inertia: Inertia = Field(
+        [0.0] * 3, description="about the CoM [kg·m²]: 3 (diagonal) or 6 numbers"
+    )
     frame: Str | None = None
     pick_up_time: NonNeg = Field(0.0, description="[s]: carried from then on")
     drop_time: NonNeg | None = Field(None, description="[s]: released then")
@@ -405,7 +408,7 @@ class Explicit(Table):
     robust: Names | None = Field(None, description="default: every parameter not estimated")
     robust_nominal: Values = "nominal"
     robust_bound: Annotated[
-        _N | Annotated[list[_N], Field(min_length=1)] | dict[str, _N],
+        _N | Annotated[list[_N], _L] | dict[str, _N],
         _rule("a non-negative number, a list of them or a table name = value"),
     ] = 0.0
 
@@ -466,9 +469,9 @@ class Outputs(Table):
         None, description="[s]; default: the last sixth of the run"
     )
     compare_label: Str = "compare"
-    compare_max_abs_error: Annotated[list[_N], _rule("a list of non-negative numbers")] | None = (
-        Field(None, description="[rad]: printed next to the window's max |e_i|")
-    )
+    compare_max_abs_error: (
+        Annotated[list[_N], _L, _rule("a list of non-negative numbers")] | None
+    ) = Field(None, description="[rad]: printed next to the window's max |e_i|")
 
 
 class ScenarioModel(Table):
