@@ -151,14 +151,11 @@ def _plant(p: schema.Plant, nominal, payload):
     for i, d in enumerate(p.disturbance):
         with _at(f"plant.disturbance[{i}]"):
             terms.append(disturbance_from_dict(d.model_dump(exclude_none=True) | {"nv": true.nv}))
-    kwargs = {
-        "disturbance": (terms[0] if len(terms) == 1 else SumDisturbance(terms)) if terms else None,
-        "saturate": p.saturate,
-        "coulomb_smoothing": p.coulomb_smoothing,
-        "noise_q": p.noise.q,
-        "noise_v": p.noise.v,
-        "noise_seed": p.noise.seed,
-    }
+    kwargs = p.model_dump(include={"saturate", "coulomb_smoothing"})
+    kwargs |= {f"noise_{k}": v for k, v in p.noise.model_dump().items()}  # noise_q, _v, _seed
+    kwargs["disturbance"] = (
+        (terms[0] if len(terms) == 1 else SumDisturbance(terms)) if terms else None
+    )
     with _at("plant"):
         if payload is None:
             return Plant(true, **kwargs)
@@ -254,7 +251,9 @@ def _controller(m: schema.ScenarioModel, robot, partition, reference):
     c, nv = m.controller, robot.nv
     if c.type == "computed_torque":
         if c.model == "nominal":
-            return ctl.ComputedTorque(robot, kp=c.kp, kd=c.kd, include_friction=c.include_friction)
+            return ctl.ComputedTorque(
+                robot, **c.model_dump(include={"kp", "kd", "include_friction"})
+            )
         par = partition.parameterization
         theta = np.zeros(par.size)
         columns = [par.index(n) for n in (*partition.estimated, *partition.robust)]
@@ -282,23 +281,17 @@ def _controller(m: schema.ScenarioModel, robot, partition, reference):
             "zero": lambda: ctl.ZeroCoriolisBound(nv),
         }[cb.type]()
     segments = [(s.t_start, s.d1, s.d2, s.d3) for s in c.disturbance_bound]
-    sim = m.simulation
+    kwargs = c.model_dump(include={"c", "gamma", "delta", "phi", "adapt", "precision"})
+    kwargs |= m.simulation.model_dump(include={"duration", "control_period"})
     with _at("controller", "gamma"):
         return ctl.RobustAdaptiveSMC(
             partition,
-            c=c.c,
-            gamma=g,
-            delta=c.delta,
             theta_hat_E0=_theta_E0(robot, partition, c),
-            phi=c.phi,
             coriolis_bound=bound,
             disturbance_bound=ctl.DisturbanceBound(segments, nv) if segments else None,
-            adapt=c.adapt,
             reference=reference,
-            duration=sim.duration,
-            control_period=sim.control_period,
-            precision=c.precision,  # designed gains only
             check_gains="raise" if c.check_gains else "warn",  # given gains only
+            **kwargs,  # precision: designed gains only
         )
 
 
