@@ -805,17 +805,20 @@ def simulate(
     bound = np.where(clip, effort, np.inf)
     lo_lim, hi_lim = true0.coordinate_limits()
 
+    # e, ė, S, τ and k of a step in one block row: the compiled step writes them as the
+    # rows 0–4 of its work array, so one assignment logs them.
+    block = np.zeros((N, 5, nv))
     log = {
         "q": np.zeros((N, nq)),
         "v": np.zeros((N, nv)),
         "q_measured": np.zeros((N, nq)),
         "v_measured": np.zeros((N, nv)),
-        "e": np.zeros((N, nv)),
-        "e_dot": np.zeros((N, nv)),
-        "S": np.zeros((N, nv)),
-        "tau": np.zeros((N, nv)),
+        "e": block[:, 0],
+        "e_dot": block[:, 1],
+        "S": block[:, 2],
+        "tau": block[:, 3],
         "tau_applied": np.zeros((N, nv)),
-        "gain": np.zeros((N, nv)),
+        "gain": block[:, 4],
         "theta_hat": np.zeros((N, L)),
     }
     # The model in force at each control instant (payload events), as segments.
@@ -861,7 +864,9 @@ def simulate(
     events_log: list[dict] = []
 
     def build(n_rows: int, completed: bool, reason: str = "") -> SimulationResult:
-        arrays = {k: a[:n_rows] for k, a in log.items()}
+        arrays = {k: np.ascontiguousarray(a[:n_rows]) for k, a in log.items()}
+        if not any_clip:  # not logged step by step: the torque is applied as computed
+            arrays["tau_applied"] = arrays["tau"].copy()
         arrays.update(
             _derived(
                 arrays,
@@ -906,7 +911,7 @@ def simulate(
     )
     if fast is not None:
         fast_step, W, theta_view = fast
-        W_e, W_ed, W_S, W_tau, W_k = W[0], W[1], W[2], W[3], W[4]
+        W_tau, W_logged = W[3], W[:5]
     report_every = max(1, N // 100)
     k = 0
     dyn = None
@@ -935,7 +940,7 @@ def simulate(
                 tau = fast_step(t, q_meas, v_meas, Qd[k], Vd[k], Ad[k])
                 ok = tau is not None
                 if ok:
-                    log_e[k], log_ed[k], log_S[k], log_k[k] = W_e, W_ed, W_S, W_k
+                    block[k] = W_logged  # e, ė, S, τ, k
                     if L:
                         log_th[k] = theta_view
                 else:
@@ -960,10 +965,14 @@ def simulate(
                     + (f" and saved in {str(save_to)!r}." if save_to is not None else "."),
                     partial=partial,
                 )
-            tau_app = np.minimum(np.maximum(tau, -bound), bound) if any_clip else tau
             log_q[k], log_v[k] = q, v
-            log_tau[k], log_app[k] = tau, tau_app
+            if any_clip:
+                tau_app = np.minimum(np.maximum(tau, -bound), bound)
+                log_app[k] = tau_app
+            else:
+                tau_app = tau
             if fast is None:
+                log_tau[k] = tau
                 step = controller.last_step
                 if step is not None:
                     log_e[k], log_ed[k], log_S[k], log_k[k] = step.e, step.e_dot, step.S, step.gain
@@ -1080,14 +1089,12 @@ def _derived(
         Ss = S[k0:k1]
         Sp = Ss if phi is None else Ss - phi * np.clip(Ss / phi, -1, 1)
         err = th_hat[k0:k1] - th
-        adapt = 0.5 * np.einsum("ki,ij,kj->k", err, gamma_inv, err) if L else 0.0
+        adapt = 0.5 * np.sum((err @ gamma_inv) * err, axis=1) if L else 0.0
         # M(q_k) for the segment's rows (crba fills the upper triangle), then Sᵀ M S.
         Ms = np.triu(np.array([pin.crba(model, data, qk) for qk in q[k0:k1]]))
-        diag = np.diagonal(Ms, axis1=1, axis2=2)
-        quad = 2.0 * np.einsum("ki,kij,kj->k", Ss, Ms, Ss) - np.einsum("ki,ki,ki->k", diag, Ss, Ss)
-        quad_p = 2.0 * np.einsum("ki,kij,kj->k", Sp, Ms, Sp) - np.einsum(
-            "ki,ki,ki->k", diag, Sp, Sp
-        )
+        Ms += np.swapaxes(np.triu(Ms, 1), 1, 2)  # the lower triangle, by symmetry
+        quad = np.sum(Ss * np.matmul(Ms, Ss[:, :, None])[:, :, 0], axis=1)
+        quad_p = np.sum(Sp * np.matmul(Ms, Sp[:, :, None])[:, :, 0], axis=1)
         V[k0:k1] = 0.5 * quad + adapt
         V_phi[k0:k1] = 0.5 * quad_p + adapt
     out.update(theta_true=theta_true, V=V, V_phi=V_phi)
