@@ -30,6 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rasmc import _blas  # noqa: F401  (one BLAS thread: before numpy is imported)
 from rasmc._console import ProgressBar
 from rasmc.exceptions import (
     DivergenceError,
