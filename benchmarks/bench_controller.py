@@ -51,14 +51,28 @@ def ur5_controller():
 
 
 def bench_step(name, robot, ctrl, repeat, n=2000):
+    """The controller step next to the Pinocchio calls it makes, timed in alternation.
+
+    "step" is the step as ``simulate`` calls it (the compiled law where it applies);
+    "compute_torque" the public method, which also converts its inputs and copies ``τ``.
+    Each repeat times the three one after the other, and the ratios are medians over the
+    repeats, so a load that comes and goes affects both sides of a ratio alike.
+    """
     rng = np.random.default_rng(0)
     q = robot.random_configuration(rng)
     v = rng.standard_normal(robot.nv)
     z = np.zeros(robot.nv)
     model, data = robot.model, robot.model.createData()
     t = [0.0]
+    ctrl.reset()
+    fast = ctrl._fast_step() if hasattr(ctrl, "_fast_step") else None
+    inner = fast[0] if fast is not None else ctrl.compute_torque
 
     def step():
+        t[0] += 1e-3
+        inner(t[0], q, v, z, z, z)
+
+    def public():
         t[0] += 1e-3
         ctrl.compute_torque(t[0], q, v, z, z, z)
 
@@ -67,19 +81,23 @@ def bench_step(name, robot, ctrl, repeat, n=2000):
         if isinstance(ctrl.coriolis_bound, NominalCoriolisBound):
             pin.computeCoriolisMatrix(model, data, q, v)
 
-    def aba():
-        pin.aba(model, data, q, v, z)
-
     for _ in range(10):  # the first calls load (or compile) the compiled step
         step()
-    t_step = timeit(step, n, repeat)
-    t_pin = timeit(pinocchio_calls, n, repeat)
-    t_aba = timeit(aba, n, repeat)
+        public()
+    rows = []
+    for _ in range(max(3, repeat)):
+        rows.append([timeit(f, n, 1) for f in (step, public, pinocchio_calls)])
+    rows = np.array(rows)
+    t_step, t_public, t_pin = np.median(rows, axis=0)
+    r_step = float(np.median(rows[:, 0] / rows[:, 2]))
+    r_public = float(np.median(rows[:, 1] / rows[:, 2]))
+    t_aba = timeit(lambda: pin.aba(model, data, q, v, z), n, repeat)
     print(
-        f"{name:<10} controller step {t_step * 1e6:8.1f} us | its Pinocchio calls "
-        f"{t_pin * 1e6:7.1f} us | ratio {t_step / t_pin:5.1f}x | aba {t_aba * 1e6:6.1f} us"
+        f"{name:<10} step {t_step * 1e6:6.1f} us, compute_torque {t_public * 1e6:6.1f} us | its "
+        f"Pinocchio calls {t_pin * 1e6:5.1f} us | ratio {r_step:4.1f}x (compute_torque "
+        f"{r_public:4.1f}x) | aba {t_aba * 1e6:5.1f} us"
     )
-    return t_step, t_pin, t_aba
+    return r_step, r_public, t_aba
 
 
 def main(argv=None) -> None:

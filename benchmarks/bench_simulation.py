@@ -187,9 +187,9 @@ def main(argv=None) -> None:
 
     print("-- rows 1-2: controller step / its Pinocchio calls")
     two_link = rasmc.load_robot("two_link")
-    t2, p2, _ = bench_step("two_link", two_link, paper_controller(1), r)
+    r2, r2_public, _ = bench_step("two_link", two_link, paper_controller(1), r)
     ur5, ctrl = ur5_controller()
-    t5, p5, _ = bench_step("ur5", ur5, ctrl, r)
+    r5, r5_public, _ = bench_step("ur5", ur5, ctrl, r)
 
     print("-- row 3: README's UR5 run, 4 s (simulated s per wall s; higher is better)")
     robot, base, controller, reference = readme_run()
@@ -249,7 +249,8 @@ def main(argv=None) -> None:
                 f"ratio {w / base_py:.1f}x)"
             )
     print(
-        f"summary: ur5 step {t5 / p5:.1f}x [<=2.5], two-link step {t2 / p2:.1f}x [<=6], "
+        f"summary: ur5 step {r5:.1f}x (compute_torque {r5_public:.1f}x) [<=2.5], two-link "
+        f"step {r2:.1f}x ({r2_public:.1f}x) [<=6], "
         f"README UR5 {4.0 / w_rasmc:.1f} sim s/s [>=30], Example 1 {w_ex1:.2f} s [<=0.3]"
         + ("" if args.skip_cli else f", xarm7 run {w_x:.2f} s [<=2]")
     )
