@@ -163,6 +163,16 @@ figures = true
 """
 
 
+def py_wall(code, repeat):
+    """Median wall time of ``python -c code`` in a fresh process."""
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls)
+
+
 def cli_wall(args, repeat):
     env = dict(os.environ)
     cmd = [sys.executable, "-m", "rasmc", *args] if args else [sys.executable, "-c", "pass"]
@@ -240,6 +250,22 @@ def main(argv=None) -> None:
             out = str(Path(tmp) / "out")
             w_x = cli_wall(["run", str(path), "--out", out, "--overwrite"], r)
         print(f"xarm7 rasmc run  {w_x:.2f} s wall (exit 0: healthy, figures written)")
+        with tempfile.TemporaryDirectory() as tmp:
+            out = str(Path(tmp) / "out")
+            w_e1 = cli_wall(["run", "paper_example1", "--out", out, "--no-figures"], r)
+        print(f"Example 1, rasmc run --no-figures: {w_e1:.2f} s wall (a fresh process)")
+        print("-- compiled code: its load in a fresh process (simulation.COMPILED_LOAD_S)")
+        imports = "import rasmc.simulation, rasmc.controllers"
+        warm = (
+            "from rasmc.controllers._kernel import warm; warm(); "
+            "from rasmc._plant_kernel import warm as w; w()"
+        )
+        w_imp = py_wall(imports, r)
+        w_warm = py_wall(f"{imports}; {warm}", r)
+        print(
+            f"load {w_warm - w_imp:.2f} s (python with rasmc's imports {w_imp:.2f} s, and "
+            f"the kernels loaded {w_warm:.2f} s); 'auto' loads them only for runs long enough"
+        )
         print("-- row 6: command line start-up")
         base_py = cli_wall([], r)
         for cmd in (["--help"], ["presets"]):

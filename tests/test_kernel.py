@@ -172,10 +172,13 @@ def test_a_non_finite_state_gives_a_non_finite_torque(two_link):
 
 def test_a_run_is_the_same_with_the_numpy_law(monkeypatch):
     """Example 2 (switching bound, friction, disturbance), 1 s: compiled vs numpy law."""
+    monkeypatch.setenv("RASMC_JIT", "1")
     fast = run_example(2, figures=False, duration=1.0).result
+    assert fast.scenario["compiled"]
     monkeypatch.setattr(_kernel, "_KERNELS", False)  # as RASMC_JIT=0 does
     assert paper_controller(2)._fast_step() is None
     slow = run_example(2, figures=False, duration=1.0).result
+    assert not slow.scenario["compiled"]
     for name in ("q", "v", "tau", "S", "gain", "theta_hat"):
         np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), atol=1e-9)
 
@@ -189,3 +192,27 @@ def test_reset_restarts_the_compiled_estimate(two_link):
     b = simulate(ctrl, plant, ref, 0.2, q0=q0)  # simulate resets: the same run again
     np.testing.assert_array_equal(a.theta_hat, b.theta_hat)
     assert not np.allclose(a.theta_hat[-1], a.theta_hat[0])
+
+
+def test_a_short_run_in_a_fresh_process_skips_the_compiled_code(monkeypatch):
+    """Loading numba costs ~0.4 s a process: a short run before that does without it."""
+    from rasmc import _plant_kernel, simulation
+
+    monkeypatch.delenv("RASMC_JIT", raising=False)
+    monkeypatch.setattr(_kernel, "_WARM", False)
+    monkeypatch.setattr(_plant_kernel, "_WARM", False)
+    use = simulation._use_compiled
+    assert not use(6_000, "rk4", 1, True, False)  # Example 1 from the command line
+    assert use(60_000, "rk4", 1, True, False)  # a minute of it: the load pays
+    assert use(20_000, "imex", 4, True, True)
+    monkeypatch.setenv("RASMC_JIT", "1")
+    assert use(10, "rk4", 1, True, True)
+    monkeypatch.setenv("RASMC_JIT", "0")
+    assert not use(10**7, "rk4", 1, True, True)
+    monkeypatch.delenv("RASMC_JIT")
+    monkeypatch.setattr(_kernel, "_WARM", True)  # loaded already: always
+    assert use(10, "rk2", 1, True, True)
+    ctrl = paper_controller(1)
+    monkeypatch.setattr(_kernel, "_WARM", False)
+    res = simulate(ctrl, paper_plant(1), Constant(np.array([0.3, -0.2])), 0.05)
+    assert not res.scenario["compiled"] and ctrl._fast_step(load=False) is None

@@ -62,7 +62,9 @@ def test_compiled_step_is_the_numpy_step(scheme, name, friction):
 
 
 def test_example1_is_the_same_with_the_numpy_plant(monkeypatch):
+    monkeypatch.setenv("RASMC_JIT", "1")
     fast = run_example(1, figures=False, duration=1.0).result
+    assert fast.scenario["compiled"]
     monkeypatch.setattr(_plant_kernel, "_KERNEL", False)  # as RASMC_JIT=0 does
     slow = run_example(1, figures=False, duration=1.0).result
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-10)

@@ -105,6 +105,11 @@ _KERNEL = None
 _WARM = False
 
 
+def loaded() -> bool:
+    """Whether this process has loaded :func:`stage` already (:func:`warm`)."""
+    return _WARM
+
+
 def warm() -> None:
     """Load (or compile) :func:`stage` now (see ``rasmc.controllers._kernel.warm``)."""
     global _WARM

@@ -228,7 +228,13 @@ _ARS_D = 1.0 - 1.0 / (2.0 * _ARS_G)
 class _Dynamics:
     """The plant's right-hand side with a held torque, for one model."""
 
-    def __init__(self, robot: Robot, disturbance: Disturbance, smoothing: float = 0.0) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        disturbance: Disturbance,
+        smoothing: float = 0.0,
+        compiled: bool = True,
+    ) -> None:
         self.model = robot.model
         self.data = robot.model.createData()
         self.damping = np.array(robot.model.damping)
@@ -252,7 +258,7 @@ class _Dynamics:
         self._last_any = -np.inf  # max(last_crossing)
         # The compiled arithmetic between ABA calls (rasmc._plant_kernel), on lean plants.
         self._jit = None
-        if self.lean:
+        if self.lean and compiled:
             from rasmc._plant_kernel import kernel
 
             self._jit = kernel()
@@ -493,6 +499,40 @@ class _Dynamics:
         return self._locate(integrator, t + hh, qm, vm, tau, hh, depth - 1)
 
 
+#: Seconds a process takes to load the compiled kernels (numba's import and first calls;
+#: ``benchmarks/bench_simulation.py`` measures it). A run loads them only if they save more.
+COMPILED_LOAD_S = 0.45
+#: Seconds the compiled code saves per controller step and per plant step (by scheme),
+#: measured on the two-link arm, UR5 and xarm7 (``benchmarks/bench_simulation.py``).
+_COMPILED_SAVES = {"controller": 15e-6, "rk4": 20e-6, "imex": 20e-6, "rk2": 8e-6}
+
+
+def _kernel_available() -> bool:
+    from rasmc._plant_kernel import kernel
+
+    return kernel() is not None
+
+
+def _use_compiled(n_steps: int, integrator: str, substeps: int, controller: bool, plant: bool):
+    """Whether a run uses the compiled kernels (``RASMC_JIT``: 1 always, 0 never).
+
+    Once a process has loaded them, always; before that, only if the run is long enough for
+    them to save more than their load (:data:`COMPILED_LOAD_S`): a single short run from the
+    command line is faster without them.
+    """
+    from rasmc import _plant_kernel
+    from rasmc.controllers import _kernel
+
+    mode = os.environ.get("RASMC_JIT", "").strip()
+    if mode in ("0", "1"):
+        return mode == "1"
+    if _kernel.loaded() or _plant_kernel.loaded():
+        return True
+    per_step = _COMPILED_SAVES["controller"] * controller
+    per_step += _COMPILED_SAVES.get(integrator, 0.0) * substeps * plant
+    return n_steps * per_step > COMPILED_LOAD_S
+
+
 @contextlib.contextmanager
 def _interrupts_held():
     """Hold a Ctrl-C (SIGINT) until the block ends, then deliver it.
@@ -726,16 +766,19 @@ def simulate(
     N = n_steps + 1
     _check_log_memory(N, nq, nv, len(controller.estimated_names), duration, control_period)
     controller.reset()
+    lean = isinstance(plant.disturbance, ZeroDisturbance) and not plant.coulomb_smoothing
+    lean = lean and plant.engine == "pinocchio" and not true0.has_continuous_joints
+    has_fast = hasattr(controller, "_fast_step")
+    compiled = _use_compiled(N, integrator, substeps, has_fast, lean)
     # The compiled step of the paper's law (rasmc.controllers._kernel), where it applies:
     # τ and the logged rows come from its work array, without a ControlStep per step.
-    fast = controller._fast_step() if hasattr(controller, "_fast_step") else None
-    lean = isinstance(plant.disturbance, ZeroDisturbance) and not plant.coulomb_smoothing
+    fast = controller._fast_step(load=compiled) if has_fast else None
     with _interrupts_held():  # compiled code loads here: a Ctrl-C inside it would be lost
         if fast is not None:
             from rasmc.controllers._kernel import warm
 
             warm()
-        if plant.engine == "pinocchio" and lean and not true0.has_continuous_joints:
+        if lean and compiled:
             from rasmc._plant_kernel import warm as warm_plant
 
             warm_plant()
@@ -839,7 +882,9 @@ def simulate(
 
                 dyn_cache[id(robot)] = MujocoPlant(robot, timestep=h)
             else:
-                dyn_cache[id(robot)] = _Dynamics(robot, plant.disturbance, plant.coulomb_smoothing)
+                dyn_cache[id(robot)] = _Dynamics(
+                    robot, plant.disturbance, plant.coulomb_smoothing, compiled=compiled
+                )
         return dyn_cache[id(robot)]
 
     meta = {
@@ -855,6 +900,7 @@ def simulate(
         "crossing_depth": depth,
         "damping_rate": lam,
         "engine": plant.engine,
+        "compiled": fast is not None or (lean and compiled and _kernel_available()),
         "q0": q.tolist(),
         "v0": v.tolist(),
     }

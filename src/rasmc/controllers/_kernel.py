@@ -151,6 +151,11 @@ _KERNELS: tuple | None | bool = None
 _WARM = False
 
 
+def loaded() -> bool:
+    """Whether this process has loaded the compiled kernels already (:func:`warm`)."""
+    return _WARM
+
+
 def warm() -> None:
     """Load (or compile) both kernels now, for the argument types the controller passes.
 
