@@ -185,10 +185,28 @@ def run_one(run: RunSpec, save_to: str | None = None) -> dict:
     return row
 
 
-def _worker_init() -> None:
+def _worker_init(compiled: bool = False) -> None:
     # Ctrl-C goes to the parent, which stops the pool; a worker must not turn it into a
     # failed row.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if compiled:
+        _load_compiled()
+
+
+#: A process that does at least this many runs loads the compiled kernels first (their
+#: ~0.4 s load, ``rasmc.simulation.COMPILED_LOAD_S``, pays over a few runs; a single short
+#: run does without them).
+COMPILED_MIN_RUNS = 3
+
+
+def _load_compiled() -> None:
+    from rasmc import _plant_kernel
+    from rasmc.controllers import _kernel
+    from rasmc.simulation import _interrupts_held
+
+    with _interrupts_held():  # an interrupt inside numba's loading would be lost
+        _kernel.warm()
+        _plant_kernel.warm()
 
 
 # ------------------------------------------------------------------------- table
@@ -300,14 +318,19 @@ class StudyProgress:
 
 # ----------------------------------------------------------------------- engines
 def _local(runs: list[RunSpec], workers: int, save: Callable[[RunSpec], str | None]) -> Iterator:
+    compiled = len(runs) >= COMPILED_MIN_RUNS * max(workers, 1)
     if workers <= 1:
+        if compiled:
+            _load_compiled()
         for run in runs:
             yield run_one(run, save(run))
         return
     import multiprocessing
 
     ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(compiled,)
+    )
     pending: set = set()
     queue = list(runs)
     try:
