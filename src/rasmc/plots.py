@@ -1,21 +1,37 @@
 """Matplotlib figures of a run: the panels of the paper's Figs. 2 and 3, and comparisons.
 
-All functions return the :class:`matplotlib.figure.Figure` and, given ``path``, save it as
-PNG. Matplotlib falls back to its Agg backend where there is no display, so they work
-headless; in a notebook they show inline.
+All ``plot_*`` functions return the :class:`matplotlib.figure.Figure` and, given ``path``,
+save it as PNG. Matplotlib falls back to its Agg backend where there is no display, so they
+work headless; in a notebook they show inline.
+
+:func:`save_run_figures` writes the files of a result folder (``figure.png`` and one PNG per
+panel) in one drawing: the figure is laid out with fixed margins (no tight or constrained
+layout), legends sit outside the axes (no search for the "best" place), every long series is
+drawn as its min/max envelope per pixel column (:func:`minmax_envelope`, so a peak stays
+visible) and each panel's PNG is a crop of the rendered figure. It needs no
+:mod:`matplotlib.pyplot` (nor a display) and leaves no figure open.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
+from rasmc.exceptions import ConfigurationError, OutputFolderError
 from rasmc.results import SimulationResult
 
-__all__ = ["PANELS", "plot_comparison", "plot_lyapunov", "plot_panel", "plot_result"]
+__all__ = [
+    "PANELS",
+    "minmax_envelope",
+    "plot_comparison",
+    "plot_lyapunov",
+    "plot_panel",
+    "plot_result",
+    "save_run_figures",
+]
 
 #: The paper's panels, in order: (a) … (e).
 PANELS = ("position_errors", "velocity_errors", "sliding", "estimates", "torques")
@@ -28,6 +44,66 @@ _TITLES = {
     "torques": "(e) Control torques τ [N·m]",
 }
 
+#: Resolution of every PNG written [dots per inch].
+DPI = 110
+
+
+def _pyplot():
+    """:mod:`matplotlib.pyplot`, imported on first use (it costs ~0.15 s and a backend)."""
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def minmax_envelope(x, y, columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Thin a series for drawing: per column of ``x``, only its lowest and highest sample.
+
+    ``[x[0], x[-1]]`` is cut into ``columns`` equal intervals (the pixel columns of the
+    axes; interval ``k`` is ``edges[k] <= x < edges[k + 1]``, the last one closed). Of the
+    samples in each interval, the one with the smallest and the one with the largest ``y``
+    are kept, in their order; so are the first and last sample. Drawn at that width, the
+    line covers the same pixels' vertical extent as the full series: a one-sample peak
+    stays, and the axes' autoscaled limits are those of the raw data. A series with at most
+    ``3 * columns`` samples, a non-finite value, or ``x`` not increasing is returned as is.
+
+    Args:
+        x: Abscissae, non-decreasing (the sample times).
+        y: Ordinates, as many as ``x``.
+        columns: Number of intervals (at least 1).
+
+    Returns:
+        ``(x_kept, y_kept)``: a subsequence of the samples.
+
+    Raises:
+        ConfigurationError: ``columns`` is not a positive integer, or the lengths differ.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if isinstance(columns, bool) or not isinstance(columns, (int, np.integer)) or columns < 1:
+        raise ConfigurationError(f"columns must be a positive integer; got {columns!r}.")
+    if x.ndim != 1 or x.shape != y.shape:
+        raise ConfigurationError(
+            f"x and y must be 1-D of the same length; got shapes {x.shape} and {y.shape}."
+        )
+    n = x.size
+    if n <= 3 * columns or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        return x, y
+    if x[-1] <= x[0] or np.any(np.diff(x) < 0):
+        return x, y
+    edges = np.linspace(x[0], x[-1], columns + 1)
+    bucket = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, columns - 1)
+    order = np.lexsort((y, bucket))  # by interval, then by value
+    starts = np.flatnonzero(np.r_[True, bucket[1:] != bucket[:-1]])
+    ends = np.r_[starts[1:], n] - 1
+    keep = np.unique(np.concatenate((order[starts], order[ends], [0, n - 1])))
+    return x[keep], y[keep]
+
+
+def _line(ax, columns: int | None, x, y, *args, **kwargs):
+    """``ax.plot``, of the min/max envelope when ``columns`` is given (see above)."""
+    if columns is not None:
+        x, y = minmax_envelope(x, y, columns)
+    return ax.plot(x, y, *args, **kwargs)
+
 
 def _phi_of(result: SimulationResult):
     ctrl = result.scenario.get("controller", {})
@@ -35,24 +111,43 @@ def _phi_of(result: SimulationResult):
 
 
 def plot_panel(result: SimulationResult, panel: str, ax=None):
-    """Draw one of :data:`PANELS` on ``ax`` (a new axes if ``None``); returns the axes."""
-    if panel not in PANELS:
-        raise ValueError(f"Unknown panel {panel!r}; panels are {PANELS}.")
+    """Draw one of :data:`PANELS` on ``ax`` (a new axes if ``None``); returns the axes.
+
+    Raises:
+        ConfigurationError: ``panel`` is not one of :data:`PANELS`.
+    """
+    _check_panel(panel)
     if ax is None:
-        _, ax = plt.subplots(figsize=(6, 3.2))
+        _, ax = _pyplot().subplots(figsize=(6, 3.2))
+    _draw_panel(result, panel, ax)
+    return ax
+
+
+def _check_panel(panel: str) -> None:
+    if panel not in PANELS:
+        raise ConfigurationError(f"Unknown panel {panel!r}; panels are {PANELS}.")
+
+
+def _draw_panel(result: SimulationResult, panel: str, ax, columns: int | None = None):
+    """The lines of one panel on ``ax``; a legend inside (``columns=None``) or outside.
+
+    With ``columns`` (the axes' width in pixels), every series is drawn as its
+    :func:`minmax_envelope` and the legend goes to the right of the axes, top aligned.
+    """
     t = result.t
     joints = result.joint_names
+    plot = lambda *a, **k: _line(ax, columns, *a, **k)  # noqa: E731
     if panel == "position_errors":
         for i, n in enumerate(joints):
-            ax.plot(t, result.e[:, i], label=n)
+            plot(t, result.e[:, i], label=n)
     elif panel == "velocity_errors":
         for i, n in enumerate(joints):
-            ax.plot(t, result.e_dot[:, i], label=n)
+            plot(t, result.e_dot[:, i], label=n)
     elif panel == "sliding":
         phi = _phi_of(result)
         for i, n in enumerate(joints):
-            (line,) = ax.plot(t, result.S[:, i], label=f"s{i + 1} ({n})")
-            if phi is not None:
+            (line,) = plot(t, result.S[:, i], label=f"s{i + 1} ({n})")
+            if phi is not None:  # the boundary layer |s_i| <= φ_i (eq. 26)
                 ax.axhline(phi[i], color=line.get_color(), ls=":", lw=0.8)
                 ax.axhline(-phi[i], color=line.get_color(), ls=":", lw=0.8)
     elif panel == "estimates":
@@ -60,18 +155,28 @@ def plot_panel(result: SimulationResult, panel: str, ax=None):
         if not names:
             ax.text(0.5, 0.5, "no estimated parameters", ha="center", transform=ax.transAxes)
         for j, n in enumerate(names[:12]):
-            (line,) = ax.plot(t, result.theta_hat[:, j], label=f"{n}")
-            ax.plot(t, result.theta_true[:, j], ls="--", color=line.get_color(), lw=1)
+            (line,) = plot(t, result.theta_hat[:, j], label=f"{n}")
+            plot(t, result.theta_true[:, j], ls="--", color=line.get_color(), lw=1)
     else:
         for i, n in enumerate(joints):
-            ax.plot(t, result.tau[:, i], label=n, lw=0.8)
-    ax.set_title(_TITLES[panel], fontsize=9)
+            plot(t, result.tau[:, i], label=n, lw=0.8)
+    # A fixed title height (y=1) spares matplotlib measuring the ticks to place it.
+    ax.set_title(_TITLES[panel], fontsize=9, y=None if columns is None else 1.0)
     ax.set_xlabel("t [s]", fontsize=8)
     ax.grid(alpha=0.3)
     ax.tick_params(labelsize=7)
     if ax.lines and (len(joints) <= 9 or panel == "estimates"):
-        ax.legend(fontsize=6, ncol=2 if len(ax.lines) > 6 else 1, loc="best")
-    return ax
+        if columns is None:
+            ax.legend(fontsize=6, ncol=2 if len(ax.lines) > 6 else 1, loc="best")
+        else:
+            _outside_legend(ax, fontsize=6)
+
+
+def _outside_legend(ax, fontsize: float):
+    """A one-column legend right of ``ax``, its top at the axes' top (nothing to search)."""
+    return ax.legend(
+        fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.6
+    )
 
 
 def plot_result(
@@ -82,7 +187,9 @@ def plot_result(
     panels: Sequence[str] = PANELS,
 ):
     """The paper's Fig. 2/3 panels (a)–(e) in one figure (plus V(t) in the sixth cell)."""
-    fig, axes = plt.subplots(3, 2, figsize=(11, 9.5), constrained_layout=True)
+    for panel in panels:
+        _check_panel(panel)
+    fig, axes = _pyplot().subplots(3, 2, figsize=(11, 9.5), constrained_layout=True)
     flat = axes.ravel()
     for ax, panel in zip(flat, panels, strict=False):
         plot_panel(result, panel, ax)
@@ -92,7 +199,7 @@ def plot_result(
         ax.axis("off")
     fig.suptitle(title or _default_title(result), fontsize=11)
     if path is not None:
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=DPI)
     return fig
 
 
@@ -100,21 +207,64 @@ def plot_lyapunov(result: SimulationResult, path=None, ax=None):
     """``V(t)`` of eq. (13) (and ``V_φ`` of eq. (26)) on a log scale."""
     own = ax is None
     if own:
-        fig, ax = plt.subplots(figsize=(6, 3.2), constrained_layout=True)
+        fig, ax = _pyplot().subplots(figsize=(6, 3.2), constrained_layout=True)
+    _draw_lyapunov(result, ax)
+    if own and path is not None:
+        ax.figure.savefig(path, dpi=DPI)
+    return ax.figure
+
+
+_SUPERSCRIPT = str.maketrans("0123456789-−", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻⁻")
+
+
+def _plain_tick_label(text: str) -> str:
+    r"""``$\mathdefault{2\times10^{-4}}$`` -> ``2×10⁻⁴`` (other text unchanged)."""
+    import re
+
+    text = text.strip("$")
+    if text.startswith("\\mathdefault{") and text.endswith("}"):
+        text = text[len("\\mathdefault{") : -1]
+    text = text.replace("\\times", "×").replace("\\,", "")
+    return re.sub(r"10\^\{([-−]?\d+)\}", lambda m: "10" + m.group(1).translate(_SUPERSCRIPT), text)
+
+
+def _UnicodeLogFormatter(**kwargs):
+    """Matplotlib's log tick labels (which ticks, which text) as plain unicode: 10⁻⁴, 2×10⁻⁴.
+
+    The labels of :class:`~matplotlib.ticker.LogFormatterSciNotation` for the same ticks,
+    without mathtext, whose parser costs ~0.2 s to build in a fresh process.
+    """
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class Formatter(LogFormatterSciNotation):
+        def __call__(self, x, pos=None):
+            return _plain_tick_label(super().__call__(x, pos))
+
+    return Formatter(**kwargs)
+
+
+def _draw_lyapunov(result: SimulationResult, ax, columns: int | None = None) -> None:
+    """Panel (f) on ``ax``; ``columns`` as in :func:`_draw_panel`."""
     if np.all(np.isnan(result.V)):
         ax.text(0.5, 0.5, "V not defined for this controller", ha="center", transform=ax.transAxes)
     else:
-        ax.semilogy(result.t, np.maximum(result.V, 1e-12), label="V (eq. 13)")
+        ax.set_yscale("log")
+        if columns is not None:
+            ax.yaxis.set_major_formatter(_UnicodeLogFormatter())
+            ax.yaxis.set_minor_formatter(_UnicodeLogFormatter(labelOnlyBase=False))
+        _line(ax, columns, result.t, np.maximum(result.V, 1e-12), label="V (eq. 13)")
         if _phi_of(result) is not None:
-            ax.semilogy(result.t, np.maximum(result.V_phi, 1e-12), label="V_φ (eq. 26)", ls="--")
-        ax.legend(fontsize=7)
-    ax.set_title("(f) Lyapunov function with the plant's true M and θ", fontsize=9)
+            v_phi = np.maximum(result.V_phi, 1e-12)
+            _line(ax, columns, result.t, v_phi, label="V_φ (eq. 26)", ls="--")
+        if columns is None:
+            ax.legend(fontsize=7)
+        else:
+            _outside_legend(ax, fontsize=7)
+    title = "(f) Lyapunov function with the plant's true M and θ"
+    ax.set_title(title, fontsize=9, y=None if columns is None else 1.0)
     ax.set_xlabel("t [s]", fontsize=8)
     ax.grid(alpha=0.3, which="both")
     ax.tick_params(labelsize=7)
-    if own and path is not None:
-        ax.figure.savefig(path, dpi=110)
-    return ax.figure
 
 
 def plot_comparison(
@@ -124,7 +274,7 @@ def plot_comparison(
     title: str = "Tracking error norm",
 ):
     """``‖e(t)‖`` and ``‖τ(t)‖`` of several runs of the same scenario, one line per run."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    fig, (ax1, ax2) = _pyplot().subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
     for label, res in results.items():
         ax1.semilogy(res.t, np.maximum(np.linalg.norm(res.e, axis=1), 1e-9), label=label)
         ax2.plot(res.t, np.linalg.norm(res.tau, axis=1), label=label, lw=0.8)
@@ -136,8 +286,103 @@ def plot_comparison(
         ax.legend(fontsize=8)
     fig.suptitle(title)
     if path is not None:
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=DPI)
     return fig
+
+
+# The layout of save_run_figures, in pixels at DPI: a title band, then 3 x 2 cells (one per
+# panel, row by row), each holding its axes with fixed margins and its legend to the right.
+_CELL_W, _CELL_H, _TITLE_H = 715, 330, 40
+_LEFT, _BOTTOM, _TOP, _RIGHT = 80, 46, 30, 14  # room for tick labels, x label, title
+
+
+def save_run_figures(
+    result: SimulationResult, folder: str | os.PathLike, *, title: str | None = None
+) -> list[Path]:
+    """Write ``figure.png`` (panels (a)–(f)) and one ``<panel>.png`` per :data:`PANELS`.
+
+    The figure is drawn once, without :mod:`matplotlib.pyplot`, and each panel's file is
+    the crop of its cell (axes, title, labels and legend) from the rendered image; see the
+    module's docstring. The panels show what :func:`plot_panel` shows: the same series
+    (drawn as their :func:`minmax_envelope`), the boundary layer ``±φ_i`` on (c), θ̂_E and
+    the true θ_E (dashed) on (d), ``V`` and ``V_φ`` of eqs. (13), (26) on (f).
+
+    Args:
+        result: The run.
+        folder: An existing folder; files of the same names are replaced.
+        title: Title of ``figure.png`` (default: robot and controller).
+
+    Returns:
+        The paths written: ``figure.png`` first, then the panels in :data:`PANELS` order.
+
+    Raises:
+        OutputFolderError: ``folder`` is not an existing folder.
+    """
+    from PIL import Image
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise OutputFolderError(
+            f"Figures go into an existing folder; {str(folder)!r} is not one (create it first)."
+        )
+    fig, canvas, cells = _run_figure(result, title or _default_title(result))
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    rgb = rgba[..., :3]  # the figure is opaque (white face): RGB is smaller and faster
+    written = [folder / "figure.png", *(folder / f"{panel}.png" for panel in PANELS)]
+    boxes = [(0, 0, rgb.shape[1], rgb.shape[0]), *cells[: len(PANELS)]]
+    for path, (x0, y0, x1, y1) in zip(written, boxes, strict=True):
+        image = Image.fromarray(np.ascontiguousarray(rgb[y0:y1, x0:x1]), "RGB")
+        image.save(path, format="png", dpi=(DPI, DPI), compress_level=6)
+    return written
+
+
+def _run_figure(result: SimulationResult, title: str):
+    """The figure of :func:`save_run_figures`, laid out, not drawn yet.
+
+    Returns:
+        ``(figure, canvas, cells)``: ``cells[k] = (x0, y0, x1, y1)``, the pixel box (rows
+        from the top) of panel ``k`` of ``[*PANELS, "lyapunov"]``.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    width, height = 2 * _CELL_W, _TITLE_H + 3 * _CELL_H
+    fig = Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
+    canvas = FigureCanvasAgg(fig)
+    fig.text(0.5, 1 - _TITLE_H / 2 / height, title, ha="center", va="center", fontsize=11)
+    columns = _CELL_W - _LEFT - _RIGHT  # an upper bound of each axes' width [px]
+    cells, axes = [], []
+    for k, panel in enumerate((*PANELS, "lyapunov")):
+        row, col = divmod(k, 2)
+        x0, y0 = col * _CELL_W, _TITLE_H + row * _CELL_H
+        cells.append((x0, y0, x0 + _CELL_W, y0 + _CELL_H))
+        ax = fig.add_axes((0, 0, 1, 1))
+        if panel == "lyapunov":
+            _draw_lyapunov(result, ax, columns)
+        else:
+            _draw_panel(result, panel, ax, columns)
+        axes.append(ax)
+    renderer = canvas.get_renderer()
+    for ax, (x0, y0, _, _) in zip(axes, cells, strict=True):
+        legend = ax.get_legend()
+        room = 0.0
+        if legend is not None:
+            room = (
+                legend.get_window_extent(renderer).width
+                + 0.6 * legend.prop.get_size_in_points() * DPI / 72
+            )
+            if room > 0.4 * _CELL_W:  # long names: the legend goes inside, top right
+                legend.remove()
+                ax.legend(
+                    fontsize=legend.prop.get_size_in_points(), loc="upper right", framealpha=0.8
+                )
+                room = 0.0
+        w = _CELL_W - _LEFT - _RIGHT - room
+        h = _CELL_H - _BOTTOM - _TOP
+        bottom = height - (y0 + _CELL_H - _BOTTOM)
+        ax.set_position(((x0 + _LEFT) / width, bottom / height, w / width, h / height))
+    return fig, canvas, cells
 
 
 def _default_title(result: SimulationResult) -> str:
