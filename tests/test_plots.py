@@ -219,3 +219,12 @@ def test_plot_result_still_draws_six_cells(run, tmp_path):
         assert len(fig.axes[0].lines[0].get_xdata()) == run.result.t.size
     finally:
         plt.close(fig)
+
+
+def test_paper_run_writes_the_six_figures(tmp_path):
+    from rasmc.paper import run_example
+
+    run_example(1, tmp_path / "ex1", duration=0.3)
+    for name in ("figure", *plots.PANELS):
+        path = tmp_path / "ex1" / f"{name}.png"
+        assert path.read_bytes()[:8] == PNG_SIGNATURE, name

@@ -231,17 +231,7 @@ def _write_files(run: PaperRun, d: Path, figures: bool, example: int) -> None:
     if figures:
         from rasmc import plots
 
-        fig = plots.plot_result(
-            result, d / "figure.png", title=f"Paper Example {example} reproduced by rasmc"
-        )
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-        for panel in plots.PANELS:
-            ax = plots.plot_panel(result, panel)
-            ax.figure.tight_layout()
-            ax.figure.savefig(d / f"{panel}.png", dpi=110)
-            plt.close(ax.figure)
+        plots.save_run_figures(result, d, title=f"Paper Example {example} reproduced by rasmc")
 
 
 def computed_torque_baseline(example: int = 1, *, exact: bool = False) -> ComputedTorque:
