@@ -236,7 +236,7 @@ class SimulationResult:
         """
         d = Path(folder)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
-        np.savez_compressed(d / "result.npz", run_id=np.array(self.run_id), **arrays)
+        _savez(d / "result.npz", {"run_id": np.array(self.run_id), **arrays})
         _step("result.npz")
         meta = {"scenario": self.scenario, "names": self.names, "info": self.info}
         (d / "scenario.json").write_text(json.dumps(to_jsonable(meta), indent=2) + "\n")
@@ -337,6 +337,20 @@ def to_jsonable(obj):
 _ONE_D = ("t", "V", "V_phi")
 _Q_LIKE = ("q", "q_measured", "q_d")
 _THETA = ("theta_hat", "theta_true")
+
+
+def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """What :func:`numpy.savez_compressed` writes (``np.load`` reads it), at zlib level 1.
+
+    Float logs barely compress: level 1 makes a file 2 % larger in half the time (xarm7,
+    4.5 s at 1 kHz: 2.46 MB in 0.12 s against 2.40 MB in 0.22 s).
+    """
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, array in arrays.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, np.asanyarray(array), allow_pickle=False)
 
 
 def _read_npz(npz: Path) -> tuple[dict[str, np.ndarray], str | None]:
