@@ -17,6 +17,7 @@ is ``rnea`` and ``forward_dynamics`` is ``aba``. Both include the URDF/SRDF arma
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 import xml.etree.ElementTree as ET
@@ -102,6 +103,7 @@ class Robot:
         name: str = "robot",
         source: _Source | None = None,
         q_reference: np.ndarray | None = None,
+        _geometry: _LazyGeometry | None = None,
     ) -> None:
         _check_fixed_base(model, name)
         if model.nv == 0:
@@ -112,8 +114,8 @@ class Robot:
         self.model: pin.Model = model
         self._continuous = model.nq != model.nv
         self.data: pin.Data = model.createData()
-        self.visual_model = visual_model
-        self.collision_model = collision_model
+        self._visual_model, self._collision_model = visual_model, collision_model
+        self._lazy_geometry = _geometry  # built on first use of visual_model/collision_model
         self.name = name
         self.source = source
         self.q_reference = (
@@ -255,7 +257,10 @@ class Robot:
 
         The package's loader is used as is, so SRDF data (reference posture, rotor inertia
         and gear ratio folded into the armature) is kept. Gripper and finger joints are
-        locked unless ``lock_grippers=False`` (see :meth:`from_urdf`).
+        locked unless ``lock_grippers=False`` (see :meth:`from_urdf`). For a loader that
+        reads one URDF (and an SRDF) the way the package's base loader does, its steps are
+        taken here without reading the meshes; :attr:`visual_model` and
+        :attr:`collision_model` come from the package's loader on first use.
 
         Raises:
             UnknownRobotError: ``name`` is not one of :func:`example_robot_names`; the
@@ -266,19 +271,17 @@ class Robot:
 
         if name not in ROBOTS:
             raise UnknownRobotError(name, ROBOTS)
-        try:
-            loader = ROBOTS[name]()
-        except Exception as exc:  # the package's own loader failed (a bug or version clash)
-            raise RobotLoadError(
-                f"example-robot-data could not load {name!r}: {type(exc).__name__}: {exc}. "
-                "This is an error inside example-robot-data or Pinocchio for this robot; load "
-                "its URDF with Robot.from_urdf(path, package_dirs=...) instead, or pick another "
-                "robot."
-            ) from exc
-        wrapper = loader.robot
-        urdf_path = getattr(loader, "df_path", None)
+        light = _example_model(ROBOTS[name])
+        if light is not None:  # the model without the meshes (most of the loading time)
+            model, q_reference, urdf_path, model_path = light
+            visual, collision = None, None
+            lazy = _LazyGeometry(functools.partial(_example_geometry, name))
+        else:
+            wrapper, urdf_path, model_path = _example_loader(name)
+            model, q_reference = wrapper.model, np.asarray(wrapper.q0, float)
+            visual, collision, lazy = wrapper.visual_model, wrapper.collision_model, None
         xml = Path(urdf_path).read_text() if urdf_path and Path(urdf_path).exists() else ""
-        package_dirs = (str(Path(loader.model_path).joinpath("..", "..").resolve()),)
+        package_dirs = (str(Path(model_path).joinpath("..", "..").resolve()),)
         src = _Source(
             "example-robot-data",
             name,
@@ -290,15 +293,16 @@ class Robot:
             lock_grippers,
         )
         return cls._finish(
-            wrapper.model,
-            wrapper.visual_model,
-            wrapper.collision_model,
+            model,
+            visual,
+            collision,
             name=name,
             source=src,
-            q_reference=np.asarray(wrapper.q0, float),
+            q_reference=q_reference,
             locked_joints=locked_joints,
             q_locked=q_locked,
             fix_base=fix_base,
+            lazy=lazy,
         )
 
     @classmethod
@@ -314,6 +318,7 @@ class Robot:
         locked_joints,
         q_locked,
         fix_base,
+        lazy: _LazyGeometry | None = None,
     ) -> Robot:
         lock_ids: list[int] = []
         if _floating_root(model) is not None:
@@ -369,6 +374,7 @@ class Robot:
                         locked_joints=[j for j in locked_joints if j not in extra],
                         q_locked=q_locked,
                         fix_base=fix_base,
+                        lazy=lazy,
                     )
                 fixed = None
                 if lock_ids[:1] == [1] and _floating_root(model) is not None and source.urdf_xml:
@@ -409,6 +415,8 @@ class Robot:
                 visual_model = reduced_geoms.pop(0)
             if collision_model is not None:
                 collision_model = reduced_geoms.pop(0)
+            if lazy is not None:  # the geometry, when read, is reduced the same way
+                lazy = lazy.reduced(sorted(set(lock_ids)), q0)
         robot = cls(
             model,
             visual_model,
@@ -416,11 +424,39 @@ class Robot:
             name=name,
             source=source,
             q_reference=q_reference,
+            _geometry=lazy,
         )
         robot.locked_joint_names = list(locked_joints)
         return robot
 
     # ------------------------------------------------------------------- properties
+    @property
+    def visual_model(self) -> pin.GeometryModel | None:
+        """Pinocchio's visual geometry (meshes are read on first use: the dynamics need none)."""
+        self._build_geometry()
+        return self._visual_model
+
+    @visual_model.setter
+    def visual_model(self, value: pin.GeometryModel | None) -> None:
+        self._build_geometry()
+        self._visual_model = value
+
+    @property
+    def collision_model(self) -> pin.GeometryModel | None:
+        """Pinocchio's collision geometry (read on first use, as :attr:`visual_model`)."""
+        self._build_geometry()
+        return self._collision_model
+
+    @collision_model.setter
+    def collision_model(self, value: pin.GeometryModel | None) -> None:
+        self._build_geometry()
+        self._collision_model = value
+
+    def _build_geometry(self) -> None:
+        if self._lazy_geometry is not None:
+            lazy, self._lazy_geometry = self._lazy_geometry, None
+            self._visual_model, self._collision_model = lazy()
+
     @property
     def nq(self) -> int:
         """Size of a configuration vector ``q``."""
@@ -584,13 +620,19 @@ class Robot:
     # ------------------------------------------------------------------- editing
     def copy(self) -> Robot:
         """A deep copy: its model can be edited without touching this one."""
+        if self._lazy_geometry is not None:  # not read yet: the copy reads its own
+            visual, collision = None, None
+        else:
+            visual = None if self._visual_model is None else self._visual_model.copy()
+            collision = None if self._collision_model is None else self._collision_model.copy()
         return Robot(
             self.model.copy(),
-            None if self.visual_model is None else self.visual_model.copy(),
-            None if self.collision_model is None else self.collision_model.copy(),
+            visual,
+            collision,
             name=self.name,
             source=self.source,
             q_reference=self.q_reference,
+            _geometry=self._lazy_geometry,
         )
 
     def with_friction(self, damping=None, friction=None) -> Robot:
@@ -689,6 +731,89 @@ class Robot:
 def _is_gripper_name(name: str) -> bool:
     low = name.lower()
     return any(w in low for w in _GRIPPER_WORDS)
+
+
+class _LazyGeometry:
+    """A robot's visual and collision models, built when first asked for.
+
+    ``build()`` returns ``(model, visual, collision)`` of the robot as loaded, before any
+    joint is locked; :meth:`reduced` records the locking that :meth:`Robot._finish` applied
+    to the model, so that the geometry read later is reduced the same way.
+    """
+
+    def __init__(self, build, lock_ids: Sequence[int] = (), q0: np.ndarray | None = None):
+        self._build, self.lock_ids, self.q0 = build, tuple(lock_ids), q0
+
+    def reduced(self, lock_ids: Sequence[int], q0: np.ndarray) -> _LazyGeometry:
+        assert not self.lock_ids, "a model is reduced once, from the loaded one"
+        return _LazyGeometry(self._build, lock_ids, np.array(q0, float))
+
+    def __call__(self) -> tuple[pin.GeometryModel, pin.GeometryModel]:
+        model, visual, collision = self._build()
+        if not self.lock_ids:
+            return visual, collision
+        reduced = _build_reduced_model(model, [visual, collision], list(self.lock_ids), self.q0)
+        return reduced[1][0], reduced[1][1]
+
+
+def _example_loader(name: str):
+    """``(wrapper, urdf_path, model_path)`` from example-robot-data's own loader."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    try:
+        loader = ROBOTS[name]()
+    except Exception as exc:  # the package's own loader failed (a bug or version clash)
+        raise RobotLoadError(
+            f"example-robot-data could not load {name!r}: {type(exc).__name__}: {exc}. "
+            "This is an error inside example-robot-data or Pinocchio for this robot; load "
+            "its URDF with Robot.from_urdf(path, package_dirs=...) instead, or pick another "
+            "robot."
+        ) from exc
+    return loader.robot, getattr(loader, "df_path", None), loader.model_path
+
+
+def _example_geometry(name: str):
+    """The loaded (unreduced) model, visual and collision models of an example robot."""
+    wrapper, _, _ = _example_loader(name)
+    return wrapper.model, wrapper.visual_model, wrapper.collision_model
+
+
+def _example_model(loader_cls):
+    """``(model, q0, urdf_path, model_path)`` as example-robot-data's base loader makes them.
+
+    The steps of ``RobotLoader.__init__`` for a URDF robot, the meshes left out: the URDF's
+    model (with a free-flyer root if the loader has one, and that root's limits), then the
+    SRDF's rotor parameters, armature and reference posture. ``None`` for a loader that
+    does something else (its own ``__init__``, an SDF file) or when a step fails: the
+    package's loader is used then.
+    """
+    try:
+        from example_robot_data.utils import RobotLoader, getModelPath, readParamsFromSrdf
+    except ImportError:  # another layout of the package
+        return None
+    c = loader_cls
+    if c.__init__ is not RobotLoader.__init__ or not c.urdf_filename or c.sdf_filename:
+        return None
+    try:
+        relative = os.path.join(c.path, c.urdf_subpath, c.urdf_filename)
+        model_path = c.model_path if c.model_path is not None else getModelPath(relative)
+        urdf_path = os.path.join(model_path, relative)
+        if c.free_flyer:
+            model = pin.buildModelFromUrdf(urdf_path, pin.JointModelFreeFlyer())
+        else:
+            model = pin.buildModelFromUrdf(urdf_path)
+        if c.srdf_filename:
+            srdf = os.path.join(model_path, c.path, c.srdf_subpath, c.srdf_filename)
+            q0 = readParamsFromSrdf(model, srdf, False, c.has_rotor_parameters, c.ref_posture)
+        else:
+            q0 = pin.neutral(model)
+        if c.free_flyer:  # RobotLoader.addFreeFlyerJointLimits
+            upper, lower = model.upperPositionLimit, model.lowerPositionLimit
+            upper[:7], lower[:7] = 1, -1
+            model.upperPositionLimit, model.lowerPositionLimit = upper, lower
+    except Exception:  # noqa: BLE001 - the package's loader then says what is wrong
+        return None
+    return model, np.asarray(q0, float), urdf_path, model_path
 
 
 def _build_reduced_model(model: pin.Model, geoms: list, lock_ids: list[int], q0: np.ndarray):
