@@ -332,7 +332,7 @@ def save_run_figures(
     written = [folder / "figure.png", *(folder / f"{panel}.png" for panel in PANELS)]
     boxes = [(0, 0, rgb.shape[1], rgb.shape[0]), *cells[: len(PANELS)]]
     for path, (x0, y0, x1, y1) in zip(written, boxes, strict=True):
-        image = Image.fromarray(np.ascontiguousarray(rgb[y0:y1, x0:x1]), "RGB")
+        image = Image.fromarray(np.ascontiguousarray(rgb[y0:y1, x0:x1]))  # uint8 x 3: RGB
         image.save(path, format="png", dpi=(DPI, DPI), compress_level=6)
     return written
 
