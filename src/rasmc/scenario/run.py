@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -137,20 +136,9 @@ def _write_files(run: ScenarioRun, figures: bool, d: Path) -> None:
     (d / "table.txt").write_text(run.table() + "\n")
     (d / "scenario.toml").write_text(run.scenario.to_toml(relative_to=d))
     if figures and run.result.n_steps > 1:
-        import matplotlib
-
-        if "matplotlib.pyplot" not in sys.modules:
-            matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
         from rasmc import plots
 
-        plt.close(plots.plot_result(run.result, d / "figure.png", title=run.scenario.name))
-        for panel in plots.PANELS:
-            ax = plots.plot_panel(run.result, panel)
-            ax.figure.tight_layout()
-            ax.figure.savefig(d / f"{panel}.png", dpi=110)
-            plt.close(ax.figure)
+        plots.save_run_figures(run.result, d, title=run.scenario.name)
 
 
 def run_scenario(
