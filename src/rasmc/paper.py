@@ -229,9 +229,9 @@ def _write_files(run: PaperRun, d: Path, figures: bool, example: int) -> None:
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     (d / "table.txt").write_text(run.table() + "\n")
     if figures:
-        from rasmc.plots import save_figures
+        from rasmc import plots
 
-        save_figures(result, d, title=f"Paper Example {example} reproduced by rasmc")
+        plots.save_run_figures(result, d, title=f"Paper Example {example} reproduced by rasmc")
 
 
 def computed_torque_baseline(example: int = 1, *, exact: bool = False) -> ComputedTorque:

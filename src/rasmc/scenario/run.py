@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -128,13 +127,9 @@ def _write_files(run: ScenarioRun, figures: bool, d: Path) -> None:
     (d / "table.txt").write_text(run.table() + "\n")
     (d / "scenario.toml").write_text(run.scenario.to_toml(relative_to=d))
     if figures and run.result.n_steps > 1:
-        import matplotlib
+        from rasmc import plots
 
-        if "matplotlib.pyplot" not in sys.modules:  # headless unless pyplot is in use
-            matplotlib.use("Agg")
-        from rasmc.plots import save_figures
-
-        save_figures(run.result, d, title=run.scenario.name)
+        plots.save_run_figures(run.result, d, title=run.scenario.name)
 
 
 def run_scenario(
