@@ -209,7 +209,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     figures = False if args.no_figures else None
     _say(args, f"Running {scenario.name!r} ({scenario.duration:g} s) -> {out}")
     try:
-        run = run_scenario(scenario, out, progress=bar, figures=figures, overwrite=args.overwrite)
+        run = run_scenario(
+            scenario,
+            out,
+            progress=bar,
+            figures=figures,
+            overwrite=args.overwrite,
+            parallel_figures=True,
+        )
     except SimulationInterrupted as exc:
         return _interrupted(exc, out)
     except DivergenceError as exc:

@@ -296,6 +296,21 @@ _CELL_W, _CELL_H, _TITLE_H = 715, 330, 40
 _LEFT, _BOTTOM, _TOP, _RIGHT = 80, 46, 30, 14  # room for tick labels, x label, title
 
 
+def warm_up() -> None:
+    """Import what :func:`save_run_figures` draws with and load the fonts (a tiny figure).
+
+    For a process that will draw a run's figures later (``rasmc._figure_process``).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import LogFormatterSciNotation  # noqa: F401
+    from PIL import Image  # noqa: F401
+
+    fig = Figure(figsize=(1, 1), dpi=20)
+    fig.add_subplot().set_title("θ̂ [rad]")
+    FigureCanvasAgg(fig).draw()
+
+
 def save_run_figures(
     result: SimulationResult, folder: str | os.PathLike, *, title: str | None = None
 ) -> list[Path]:

@@ -114,22 +114,30 @@ def _metrics(scenario: Scenario, result, controller, wall: float) -> dict:
     return m | {"run_id": result.run_id}  # shared with result.npz and scenario.json
 
 
-def _write_outputs(run: ScenarioRun, figures: bool, overwrite: bool = False) -> None:
+def _write_outputs(run: ScenarioRun, figures: bool, overwrite: bool = False, drawer=None) -> None:
     """Write the folder as a whole: files go to a staging sibling that replaces ``run.out``."""
     if run.out is not None:
-        run.result.save(run.out, overwrite=overwrite, extra=lambda d: _write_files(run, figures, d))
+        if drawer is not None and figures and run.result.n_steps > 1:
+            drawer.submit(run.result, title=run.scenario.name)  # draws while we write
+        write = lambda d: _write_files(run, figures, d, drawer)  # noqa: E731
+        run.result.save(run.out, overwrite=overwrite, extra=write)
+    elif drawer is not None:
+        drawer.close()
 
 
-def _write_files(run: ScenarioRun, figures: bool, d: Path) -> None:
+def _write_files(run: ScenarioRun, figures: bool, d: Path, drawer=None) -> None:
     from rasmc.results import to_jsonable
 
     (d / "metrics.json").write_text(json.dumps(to_jsonable(run.metrics), indent=2) + "\n")
     (d / "table.txt").write_text(run.table() + "\n")
     (d / "scenario.toml").write_text(run.scenario.to_toml(relative_to=d))
     if figures and run.result.n_steps > 1:
-        from rasmc import plots
+        if drawer is None or drawer.collect(d) is None:  # in this process if need be
+            from rasmc import plots
 
-        plots.save_run_figures(run.result, d, title=run.scenario.name)
+            plots.save_run_figures(run.result, d, title=run.scenario.name)
+    elif drawer is not None:
+        drawer.close()
 
 
 def run_scenario(
@@ -140,6 +148,7 @@ def run_scenario(
     figures: bool | None = None,
     duration: float | None = None,
     overwrite: bool = False,
+    parallel_figures: bool = False,
 ) -> ScenarioRun:
     """Build and run a scenario; with ``out``, write its result folder.
 
@@ -156,6 +165,9 @@ def run_scenario(
         duration: Override ``simulation.duration`` [s].
         overwrite: Replace an existing non-empty ``out`` as a whole (else refused, before
             the run starts).
+        parallel_figures: Draw the figures in a second process started before the run
+            (``rasmc run``; where fork and a second core exist), see
+            ``rasmc._figure_process``.
 
     Returns:
         The :class:`ScenarioRun`.
@@ -172,12 +184,27 @@ def run_scenario(
     scenario = load_scenario(scenario)
     if duration is not None:
         scenario = scenario.with_overrides({"simulation.duration": duration})
-    objects = scenario.build()
-    d = None if out is None else check_output_folder(out, overwrite)
+    draw = scenario.outputs["figures"] if figures is None else figures
+    drawer = None
+    if parallel_figures and draw and out is not None:
+        from rasmc._figure_process import FigureProcess
+
+        drawer = FigureProcess() if FigureProcess.available() else None
+    try:
+        objects = scenario.build()
+        d = None if out is None else check_output_folder(out, overwrite)
+    except BaseException:
+        if drawer is not None:
+            drawer.close()
+        raise
     t0 = time.perf_counter()
     try:
         result = objects.simulate(progress=progress)
-    except SimulationError as exc:
+    except BaseException as exc:
+        if drawer is not None:
+            drawer.close()
+        if not isinstance(exc, SimulationError):
+            raise
         if exc.partial is not None and d is not None:
             wall = time.perf_counter() - t0
             metrics = _metrics(scenario, exc.partial, objects.controller, wall)
@@ -192,5 +219,5 @@ def run_scenario(
     if getattr(objects.controller, "design", None) is not None:
         metrics["design"] = objects.controller.design.to_dict()
     run = ScenarioRun(scenario, result, metrics, d, wall, health)
-    _write_outputs(run, scenario.outputs["figures"] if figures is None else figures, overwrite)
+    _write_outputs(run, draw, overwrite, drawer)
     return run
