@@ -31,19 +31,31 @@ def test_the_second_process_writes_the_same_figures(tmp_path):
     assert len(written) == 6
     for path in written:
         np.testing.assert_array_equal(_pixels(tmp_path / "par" / path.name), _pixels(path))
-    assert not list(tmp_path.glob("rasmc-figures-*"))
+    # The parts each process draws are not blank, and they join into the whole figure.
+    rgb, boxes = plots.render_run_figure(run.result, run.scenario.name, (0, 1))
+    other, _ = plots.render_run_figure(run.result, run.scenario.name, (2, 3, 4, 5))
+    whole, _ = plots.render_run_figure(run.result, run.scenario.name)
+    assert not np.array_equal(rgb, whole) and not np.array_equal(other, whole)
+    np.testing.assert_array_equal(plots.compose(rgb, other, boxes, (2, 3, 4, 5)), whole)
 
 
-def test_a_failed_child_reports_and_the_parent_draws(tmp_path):
+def test_a_failed_child_reports_and_the_parent_draws(tmp_path, monkeypatch):
     drawer = FigureProcess()
-    drawer.submit(None, title="not a result")  # the child's drawing raises
-    assert drawer.collect(tmp_path) is None
-    assert not drawer._proc.is_alive()
+    drawer.submit(None, title="not a result")  # the children's drawing raises
+    assert drawer.collect() is None
+    assert not any(proc.is_alive() for _, proc in drawer._children)
+    # In a run: a child that fails leaves the parent to draw the whole figure.
+    monkeypatch.setattr(FigureProcess, "collect", lambda self: self.close())
+    run_scenario("paper_example1", tmp_path / "o", duration=0.2, parallel_figures=True)
+    names = sorted(p.name for p in (tmp_path / "o").glob("*.png"))
+    assert names == sorted(["figure.png", *(f"{p}.png" for p in plots.PANELS)])
+    assert _pixels(tmp_path / "o" / "torques.png").std() > 0  # not blank
 
 
 def test_a_child_never_given_a_run_ends_when_its_pipe_closes(tmp_path):
-    drawer = FigureProcess()
-    drawer._conn.close()
-    drawer._proc.join(timeout=30)  # after its imports, the closed pipe ends it
-    assert drawer._proc.exitcode == 0
+    drawer = FigureProcess(parts=[(0, 1, 2, 3, 4, 5)])
+    ((conn, proc),) = drawer._children
+    conn.close()
+    proc.join(timeout=30)  # after its imports, the closed pipe ends it
+    assert proc.exitcode == 0
     drawer.close()

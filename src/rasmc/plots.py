@@ -333,27 +333,76 @@ def save_run_figures(
     Raises:
         OutputFolderError: ``folder`` is not an existing folder.
     """
-    from PIL import Image
-
     folder = Path(folder)
     if not folder.is_dir():
         raise OutputFolderError(
             f"Figures go into an existing folder; {str(folder)!r} is not one (create it first)."
         )
-    fig, canvas, cells = _run_figure(result, title or _default_title(result))
+    rgb, cells = render_run_figure(result, title)
+    return write_run_figures(rgb, cells, folder)
+
+
+def render_run_figure(result: SimulationResult, title: str | None = None, cells=None):
+    """The image of :func:`save_run_figures`'s figure: ``(rgb, boxes)``.
+
+    ``rgb`` is ``(height, width, 3)`` uint8; ``boxes[k]`` the pixel box of panel ``k`` of
+    ``[*PANELS, "lyapunov"]``. With ``cells`` (indices into that list), only those panels
+    (and the title with cell 0) are drawn, the rest stays white: two processes can each
+    draw a part and :func:`compose` joins them (each panel lies inside its own box).
+    """
+    fig, canvas, boxes = _run_figure(result, title or _default_title(result), cells)
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
-    rgb = rgba[..., :3]  # the figure is opaque (white face): RGB is smaller and faster
+    return np.ascontiguousarray(rgba[..., :3]), boxes  # opaque (white face): RGB
+
+
+def compose(rgb: np.ndarray, other: np.ndarray, boxes, cells) -> np.ndarray:
+    """``rgb`` with the boxes of ``cells`` taken from ``other`` (see :func:`render_run_figure`)."""
+    for k in cells:
+        x0, y0, x1, y1 = boxes[k]
+        rgb[y0:y1, x0:x1] = other[y0:y1, x0:x1]
+    return rgb
+
+
+def png_bytes(rgb: np.ndarray) -> bytes:
+    """An RGB image as PNG bytes (at the figures' DPI)."""
+    import io
+
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    image = Image.fromarray(np.ascontiguousarray(rgb))  # uint8 x 3: RGB
+    image.save(buffer, format="png", dpi=(DPI, DPI), compress_level=6)
+    return buffer.getvalue()
+
+
+def panel_pngs(rgb: np.ndarray, boxes, cells=None) -> dict[str, bytes]:
+    """``{"<panel>.png": bytes}``: the crops of :data:`PANELS` (or of those ``cells``)."""
+    out = {}
+    for k, panel in enumerate(PANELS):
+        if cells is None or k in cells:
+            x0, y0, x1, y1 = boxes[k]
+            out[f"{panel}.png"] = png_bytes(rgb[y0:y1, x0:x1])
+    return out
+
+
+def write_run_figures(rgb: np.ndarray, boxes, folder, pngs=None) -> list[Path]:
+    """``figure.png`` and the panel crops of a rendered figure (:func:`render_run_figure`).
+
+    ``pngs``: panel files already encoded (:func:`panel_pngs`), written as they are.
+    """
+    folder = Path(folder)
+    files = dict(pngs or {})
+    todo = [k for k, panel in enumerate(PANELS) if f"{panel}.png" not in files]
+    files |= panel_pngs(rgb, boxes, todo) | {"figure.png": png_bytes(rgb)}
     written = [folder / "figure.png", *(folder / f"{panel}.png" for panel in PANELS)]
-    boxes = [(0, 0, rgb.shape[1], rgb.shape[0]), *cells[: len(PANELS)]]
-    for path, (x0, y0, x1, y1) in zip(written, boxes, strict=True):
-        image = Image.fromarray(np.ascontiguousarray(rgb[y0:y1, x0:x1]))  # uint8 x 3: RGB
-        image.save(path, format="png", dpi=(DPI, DPI), compress_level=6)
+    for path in written:
+        path.write_bytes(files[path.name])
     return written
 
 
-def _run_figure(result: SimulationResult, title: str):
-    """The figure of :func:`save_run_figures`, laid out, not drawn yet.
+def _run_figure(result: SimulationResult, title: str, only=None):
+    """The figure of :func:`save_run_figures`, laid out, not drawn yet (``only``: those cells).
 
     Returns:
         ``(figure, canvas, cells)``: ``cells[k] = (x0, y0, x1, y1)``, the pixel box (rows
@@ -365,13 +414,17 @@ def _run_figure(result: SimulationResult, title: str):
     width, height = 2 * _CELL_W, _TITLE_H + 3 * _CELL_H
     fig = Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
     canvas = FigureCanvasAgg(fig)
-    fig.text(0.5, 1 - _TITLE_H / 2 / height, title, ha="center", va="center", fontsize=11)
+    if only is None or 0 in only:
+        fig.text(0.5, 1 - _TITLE_H / 2 / height, title, ha="center", va="center", fontsize=11)
     columns = _CELL_W - _LEFT - _RIGHT  # an upper bound of each axes' width [px]
-    cells, axes = [], []
+    cells, axes, drawn = [], [], []
     for k, panel in enumerate((*PANELS, "lyapunov")):
         row, col = divmod(k, 2)
         x0, y0 = col * _CELL_W, _TITLE_H + row * _CELL_H
         cells.append((x0, y0, x0 + _CELL_W, y0 + _CELL_H))
+        if only is not None and k not in only:
+            continue
+        drawn.append(cells[-1])
         ax = fig.add_axes((0, 0, 1, 1))
         if panel == "lyapunov":
             _draw_lyapunov(result, ax, columns)
@@ -379,7 +432,7 @@ def _run_figure(result: SimulationResult, title: str):
             _draw_panel(result, panel, ax, columns)
         axes.append(ax)
     renderer = canvas.get_renderer()
-    for ax, (x0, y0, _, _) in zip(axes, cells, strict=True):
+    for ax, (x0, y0, _, _) in zip(axes, drawn, strict=True):
         legend = ax.get_legend()
         room = 0.0
         if legend is not None:

@@ -132,10 +132,12 @@ def _write_files(run: ScenarioRun, figures: bool, d: Path, drawer=None) -> None:
     (d / "table.txt").write_text(run.table() + "\n")
     (d / "scenario.toml").write_text(run.scenario.to_toml(relative_to=d))
     if figures and run.result.n_steps > 1:
-        if drawer is None or drawer.collect(d) is None:  # in this process if need be
-            from rasmc import plots
+        from rasmc import plots
 
-            plots.save_run_figures(run.result, d, title=run.scenario.name)
+        image = None if drawer is None else drawer.collect()  # drawn by the children
+        if image is None:  # no children, or one failed: the whole figure here
+            image = (*plots.render_run_figure(run.result, run.scenario.name), None)
+        plots.write_run_figures(*image[:2], d, pngs=image[2])
     elif drawer is not None:
         drawer.close()
 
