@@ -252,7 +252,9 @@ def main(argv=None) -> None:
         print(f"xarm7 rasmc run  {w_x:.2f} s wall (exit 0: healthy, figures written)")
         with tempfile.TemporaryDirectory() as tmp:
             out = str(Path(tmp) / "out")
-            w_e1 = cli_wall(["run", "paper_example1", "--out", out, "--no-figures"], r)
+            w_e1 = cli_wall(
+                ["run", "paper_example1", "--out", out, "--no-figures", "--overwrite"], r
+            )
         print(f"Example 1, rasmc run --no-figures: {w_e1:.2f} s wall (a fresh process)")
         print("-- compiled code: its load in a fresh process (simulation.COMPILED_LOAD_S)")
         imports = "import rasmc.simulation, rasmc.controllers"

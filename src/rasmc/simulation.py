@@ -770,14 +770,10 @@ def simulate(
     lean = lean and plant.engine == "pinocchio" and not true0.has_continuous_joints
     has_fast = hasattr(controller, "_fast_step")
     compiled = _use_compiled(N, integrator, substeps, has_fast, lean)
-    # The compiled step of the paper's law (rasmc.controllers._kernel), where it applies:
-    # τ and the logged rows come from its work array, without a ControlStep per step.
-    fast = controller._fast_step(load=compiled) if has_fast else None
     with _interrupts_held():  # compiled code loads here: a Ctrl-C inside it would be lost
-        if fast is not None:
-            from rasmc.controllers._kernel import warm
-
-            warm()
+        # The compiled step of the paper's law (rasmc.controllers._kernel), where it applies:
+        # τ and the logged rows come from its work array, without a ControlStep per step.
+        fast = controller._fast_step(load=compiled) if has_fast else None
         if lean and compiled:
             from rasmc._plant_kernel import warm as warm_plant
 

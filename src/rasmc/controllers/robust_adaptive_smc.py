@@ -264,6 +264,8 @@ class RobustAdaptiveSMC(AdaptiveController):
         from rasmc.controllers.bounds import DisturbanceBound, ZeroCoriolisBound
 
         jit = _kernel.kernels()
+        if jit is not None:
+            _kernel.warm()  # numba loads its code at the first call: now, not in the loop
         cls, base = type(self), RobustAdaptiveSMC
         own = ("_compute_numpy", "_disturbance_term")
         inherited = {"_advance": AdaptiveController, "_set_rate": AdaptiveController}
