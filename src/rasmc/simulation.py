@@ -501,7 +501,7 @@ class _Dynamics:
 
 #: Seconds a process takes to load the compiled kernels (numba's import and first calls;
 #: ``benchmarks/bench_simulation.py`` measures it). A run loads them only if they save more.
-COMPILED_LOAD_S = 0.45
+COMPILED_LOAD_S = 0.4
 #: Seconds the compiled code saves per controller step and per plant step (by scheme),
 #: measured on the two-link arm, UR5 and xarm7 (``benchmarks/bench_simulation.py``).
 _COMPILED_SAVES = {"controller": 15e-6, "rk4": 20e-6, "imex": 20e-6, "rk2": 8e-6}
