@@ -206,12 +206,21 @@ def main(argv=None) -> None:
     w_rasmc, res = median_wall(
         lambda: rasmc.simulate(controller, rasmc.Plant(robot), reference, duration=4.0), r
     )
+    os.environ["RASMC_JIT"] = "0"  # the numpy law and plant steps, for comparison
+    w_numpy, _ = median_wall(
+        lambda: rasmc.simulate(controller, rasmc.Plant(robot), reference, duration=4.0), r
+    )
+    del os.environ["RASMC_JIT"]
     scheme = res.scenario["integrator"]
     w_lean, (lq, _) = median_wall(lambda: lean_loop(robot, base, reference, 4.0, scheme=scheme), r)
     same = float(np.max(np.abs(lq - res.q)))
     print(
         f"rasmc simulate   {4.0 / w_rasmc:6.1f} sim s/wall s ({w_rasmc:.3f} s; "
         f"{res.scenario['integrator']}, {res.scenario['substeps']} step/period)"
+    )
+    print(
+        f"rasmc, numpy law {4.0 / w_numpy:6.1f} sim s/wall s ({w_numpy:.3f} s; RASMC_JIT=0, or a "
+        "process's first short run)"
     )
     print(
         f"lean loop ({scheme})  {4.0 / w_lean:6.1f} sim s/wall s ({w_lean:.3f} s) | rasmc costs "

@@ -215,4 +215,6 @@ def test_a_short_run_in_a_fresh_process_skips_the_compiled_code(monkeypatch):
     ctrl = paper_controller(1)
     monkeypatch.setattr(_kernel, "_WARM", False)
     res = simulate(ctrl, paper_plant(1), Constant(np.array([0.3, -0.2])), 0.05)
-    assert not res.scenario["compiled"] and ctrl._fast_step(load=False) is None
+    assert not res.scenario["compiled"] and ctrl._fast_step() is None  # until a reset
+    ctrl.reset()
+    assert ctrl._fast_step() is not None

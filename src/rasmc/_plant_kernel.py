@@ -21,7 +21,6 @@ whether a joint with Coulomb friction may have changed the sign of its velocity.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
@@ -125,12 +124,7 @@ def kernel():
     """:func:`stage` compiled, or ``None`` (numba missing or ``RASMC_JIT=0``)."""
     global _KERNEL
     if _KERNEL is None:
-        _KERNEL = False
-        if os.environ.get("RASMC_JIT", "1").strip() != "0":
-            try:
-                import numba
-            except ImportError:  # pragma: no cover - numba is a dependency
-                pass
-            else:
-                _KERNEL = numba.njit(cache=True, nogil=True)(stage)
+        from rasmc._jit import compiled
+
+        _KERNEL = (compiled(stage) or (False,))[0]
     return _KERNEL or None

@@ -220,6 +220,11 @@ def damping_rate(robot: Robot, samples: int = 8, seed: int = 0) -> float:
     return lam
 
 
+#: The compiled steps (:meth:`_Dynamics._compiled`): kernel codes and the ABA calls between.
+_RK4 = ((0, 1, 2, 3, 4), ("explicit",) * 4)
+_MIDPOINT = ((10, 11, 12), ("explicit",) * 2)
+_ARS = ((20, 21, 22, 23, 24), ("explicit", "implicit", "explicit", "implicit"))
+
 # ARS(2,2,2) of Ascher, Ruuth and Spiteri (1997): second order, L-stable implicit part.
 _ARS_G = 1.0 - 1.0 / math.sqrt(2.0)
 _ARS_D = 1.0 - 1.0 / (2.0 * _ARS_G)
@@ -304,21 +309,9 @@ class _Dynamics:
 
     def _rk4_lean(self, q, v, tau, h):
         """:meth:`rk4` inlined for a vector configuration space and no disturbance."""
+        if self._jit is not None:
+            return self._compiled(_RK4, q, v, tau, h)
         m, d, D, X, aba, sign = self.model, self.data, self.damping, self.coulomb, pin.aba, np.sign
-        f = self._jit
-        if f is not None:
-            S, S0, S1, S2 = self._S, self._S0, self._S1, self._S2
-            q_new, v_new = np.empty_like(v), np.empty_like(v)
-            f(0, q, v, v, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m, d, q, v, S2)
-            f(1, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m, d, S0, S1, S2)
-            f(2, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m, d, S0, S1, S2)
-            f(3, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m, d, S0, S1, S2)
-            self._maybe = f(4, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            return q_new, v_new
         hh = 0.5 * h
         a1 = aba(m, d, q, v, tau - D * v - X * sign(v))
         v2 = v + hh * a1
@@ -342,17 +335,9 @@ class _Dynamics:
 
     def _rk2_lean(self, q, v, tau, h):
         """:meth:`rk2` for a vector configuration space and no disturbance."""
+        if self._jit is not None:
+            return self._compiled(_MIDPOINT, q, v, tau, h)
         m, d, aba, hh = self.model, self.data, pin.aba, 0.5 * h
-        f = self._jit
-        if f is not None:
-            D, X, S, S0, S1, S2 = self.damping, self.coulomb, self._S, self._S0, self._S1, self._S2
-            q_new, v_new = np.empty_like(v), np.empty_like(v)
-            f(10, q, v, v, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m, d, q, v, S2)
-            f(11, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m, d, S0, S1, S2)
-            self._maybe = f(12, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            return q_new, v_new
         if self.has_viscous or self.has_coulomb:
             D, X, sign = self.damping, self.coulomb, np.sign
             a1 = aba(m, d, q, v, tau - D * v - X * sign(v))
@@ -363,6 +348,29 @@ class _Dynamics:
             v_mid = v + hh * a1
             a2 = aba(m, d, q + hh * v, v_mid, tau)
         return q + h * v_mid, v + h * a2
+
+    def _compiled(self, program, q, v, tau, h):
+        """One step of a scheme given as ``program``, the arithmetic compiled.
+
+        ``program``: the kernel's codes and, between two of them, the ABA call to make
+        (``"explicit"`` at the stage's ``(q, v)``; ``"implicit"``: the damping solve at zero
+        velocity, :meth:`_solver`). See :mod:`rasmc._plant_kernel`.
+        """
+        f, S, S0, S1, S2 = self._jit, self._S, self._S0, self._S1, self._S2
+        D, X, aba = self.damping, self.coulomb, pin.aba
+        q_new, v_new = np.empty_like(v), np.empty_like(v)
+        codes, calls = program
+        f(codes[0], q, v, v, tau, D, X, 0.0, h, S, q_new, v_new)
+        flag = False
+        for k, call in enumerate(calls):
+            if call == "implicit":
+                model, data = self._solver(h)
+                a = aba(model, data, S0, self._zero_v, S2)
+            else:
+                a = aba(self.model, self.data, q if k == 0 else S0, v if k == 0 else S1, S2)
+            flag = f(codes[k + 1], q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
+        self._maybe = flag
+        return q_new, v_new
 
     def _solver(self, h: float):
         """``x ↦ (M(q) + γ h D)⁻¹ x``: ABA at zero velocity on a model copy.
@@ -386,24 +394,11 @@ class _Dynamics:
         """
         if not self.has_viscous:
             return self.rk4(t, q, v, tau, h)
+        if self._jit is not None:  # the same stages, the arithmetic compiled
+            return self._compiled(_ARS, q, v, tau, h)
         g, dlt = _ARS_G, _ARS_D
         model, data = self._solver(h)
         z, D = self._zero_v, self.damping
-        f = self._jit
-        if f is not None:  # the same stages, the arithmetic compiled
-            m0, d0, aba, X = self.model, self.data, pin.aba, self.coulomb
-            S, S0, S1, S2 = self._S, self._S0, self._S1, self._S2
-            q_new, v_new = np.empty_like(v), np.empty_like(v)
-            f(20, q, v, v, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m0, d0, q, v, S2)
-            f(21, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(model, data, S0, z, S2)
-            f(22, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(m0, d0, S0, S1, S2)
-            f(23, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            a = aba(model, data, S0, z, S2)
-            self._maybe = f(24, q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
-            return q_new, v_new
         a1 = pin.aba(self.model, self.data, q, v, self._input(t, q, v, tau))
         q2 = self.integrate(q, (g * h) * v)
         w2 = v + (g * h) * a1
@@ -521,11 +516,11 @@ def _use_compiled(n_steps: int, integrator: str, substeps: int, controller: bool
     command line is faster without them.
     """
     from rasmc import _plant_kernel
+    from rasmc._jit import mode
     from rasmc.controllers import _kernel
 
-    mode = os.environ.get("RASMC_JIT", "").strip()
-    if mode in ("0", "1"):
-        return mode == "1"
+    if mode():
+        return mode() == "1"
     if _kernel.loaded() or _plant_kernel.loaded():
         return True
     per_step = _COMPILED_SAVES["controller"] * controller
@@ -773,7 +768,7 @@ def simulate(
     with _interrupts_held():  # compiled code loads here: a Ctrl-C inside it would be lost
         # The compiled step of the paper's law (rasmc.controllers._kernel), where it applies:
         # τ and the logged rows come from its work array, without a ControlStep per step.
-        fast = controller._fast_step(load=compiled) if has_fast else None
+        fast = controller._fast_step(compiled=compiled) if has_fast else None
         if lean and compiled:
             from rasmc._plant_kernel import warm as warm_plant
 

@@ -27,7 +27,6 @@ bounds ``A`` (from ``L`` on).
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
@@ -180,13 +179,7 @@ def kernels():
     """``(prepare, law)`` compiled, or ``None`` (numba missing or ``RASMC_JIT=0``)."""
     global _KERNELS
     if _KERNELS is None:
-        _KERNELS = False
-        if os.environ.get("RASMC_JIT", "1").strip() != "0":
-            try:
-                import numba
-            except ImportError:  # pragma: no cover - numba is a dependency
-                pass
-            else:
-                jit = numba.njit(cache=True, nogil=True)
-                _KERNELS = (jit(prepare), jit(law))
+        from rasmc._jit import compiled
+
+        _KERNELS = compiled(prepare, law) or False
     return _KERNELS or None

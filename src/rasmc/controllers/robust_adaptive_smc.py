@@ -232,20 +232,16 @@ class RobustAdaptiveSMC(AdaptiveController):
         self._last_step = value
         self._fresh = False
 
-    def _fast_step(self, load: bool = True):
+    def _fast_step(self, compiled: bool = True):
         """``(step, W, θ̂_E)`` of the compiled step for the simulator's loop, or ``None``.
 
         ``step(t, q, v, q_d, v_d, a_d)`` returns ``τ`` as a view of row 3 of the work array
         ``W`` (rows: ``e, ė, S, τ, k``, …), valid until the next step; ``θ̂_E`` is a view of
-        the estimate used. ``None`` where a subclass changes the law, or with ``load=False``
-        while the process has not loaded the compiled code (the numpy law runs until the
-        next :meth:`reset`).
+        the estimate used. ``None`` where a subclass changes the law, or with
+        ``compiled=False`` (the numpy law runs until the next :meth:`reset`).
         """
-        if self._plan is None and not load:
-            from rasmc.controllers import _kernel
-
-            if not _kernel.loaded():
-                self._plan = False
+        if self._plan is None and not compiled:
+            self._plan = False
         plan = self._plan if self._plan is not None else self._make_plan()
         if not plan or type(self).compute_torque is not RobustAdaptiveSMC.compute_torque:
             return None
