@@ -103,3 +103,13 @@ def test_copy_before_and_after_the_geometry_is_read():
     assert late.visual_model is not robot.visual_model
     robot.visual_model = None  # assignable, as an attribute was
     assert robot.visual_model is None and late.visual_model.ngeoms == n
+
+
+def test_a_payload_robot_keeps_the_geometry_unread_until_asked():
+    from rasmc.payload import Payload, attach_payload
+
+    robot = _load("ur5")
+    loaded = attach_payload(robot, Payload(1.0, np.zeros(3), 1e-3 * np.eye(3), "tool0"))
+    assert robot._lazy_geometry is not None and loaded._lazy_geometry is not None
+    names = [g.name for g in loaded.visual_model.geometryObjects]  # read now
+    assert names == [g.name for g in robot.visual_model.geometryObjects] and names

@@ -214,13 +214,15 @@ def _frame_in_joint(robot: Robot, payload: Payload) -> tuple[int, pin.SE3]:
 
 
 def _renamed(robot: Robot, name: str) -> Robot:
+    lazy = robot._lazy_geometry  # meshes not read yet: the new robot reads them when asked
     return Robot(
         robot.model,
-        robot.visual_model,
-        robot.collision_model,
+        None if lazy is not None else robot.visual_model,
+        None if lazy is not None else robot.collision_model,
         name=name,
         source=robot.source,
         q_reference=robot.q_reference,
+        _geometry=lazy,
     )
 
 
