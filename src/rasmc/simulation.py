@@ -495,8 +495,10 @@ class _Dynamics:
 
 
 #: Seconds a process takes to load the compiled kernels (numba's import and first calls;
-#: ``benchmarks/bench_simulation.py`` measures it). A run loads them only if they save more.
-COMPILED_LOAD_S = 0.4
+#: ``benchmarks/bench_simulation.py`` measures it: 0.41–0.50 s on the 2-core machine). A run
+#: loads them only if they save more; the upper end, so a run that would only break even
+#: (the xarm7 scenario: 0.43 s saved) does without.
+COMPILED_LOAD_S = 0.5
 #: Seconds the compiled code saves per controller step and per plant step (by scheme),
 #: measured on the two-link arm, UR5 and xarm7 (``benchmarks/bench_simulation.py``).
 _COMPILED_SAVES = {"controller": 15e-6, "rk4": 20e-6, "imex": 20e-6, "rk2": 8e-6}
