@@ -5,7 +5,7 @@ midpoint rule and ARS(2,2,2); ``rasmc.simulation._Dynamics`` keeps the numpy for
 step (the one used where the kernel does not apply). Both run from the same random
 states, on plants with and without viscous and Coulomb friction and a stiff wrist, and
 must agree to rounding; the kernel's "a sign may have changed" flag must be the numpy
-test's answer.
+test's answer. The lean numpy steps are checked against the general ones too.
 """
 
 from __future__ import annotations
@@ -28,6 +28,13 @@ def _pair(robot):
     return fast, slow
 
 
+def _general(robot):
+    """The step written for any plant (time, disturbance, manifold), not the lean one."""
+    dyn = _Dynamics(robot, ZeroDisturbance(robot.nv), compiled=False)
+    dyn.lean = False
+    return dyn
+
+
 @pytest.mark.parametrize("scheme", ["rk4", "rk2", "imex"])
 @pytest.mark.parametrize(
     "name, friction",
@@ -40,6 +47,7 @@ def test_compiled_step_is_the_numpy_step(scheme, name, friction):
     elif friction != "urdf":
         robot = robot.with_friction(damping=friction[0], friction=friction[1])
     fast, slow = _pair(robot)
+    general = _general(robot)
     rng = np.random.default_rng(1)
     h = 2.5e-4 if scheme == "imex" else 1e-3 if name != "xarm7" else 5e-5
     flags = []
@@ -51,8 +59,10 @@ def test_compiled_step_is_the_numpy_step(scheme, name, friction):
         tau = rng.uniform(-5.0, 5.0, robot.nv)
         q1, v1 = fast.step(scheme, 0.0, q, v, tau, h)
         q2, v2 = slow.step(scheme, 0.0, q, v, tau, h)
-        np.testing.assert_allclose(q1, q2, rtol=1e-12, atol=1e-14)
-        np.testing.assert_allclose(v1, v2, rtol=1e-11, atol=1e-12 * (1 + np.abs(v2).max()))
+        q3, v3 = general.step(scheme, 0.0, q, v, tau, h)
+        for qq, vv in ((q2, v2), (q3, v3)):
+            np.testing.assert_allclose(q1, qq, rtol=1e-12, atol=1e-14)
+            np.testing.assert_allclose(v1, vv, rtol=1e-11, atol=1e-12 * (1 + np.abs(vv).max()))
         assert not np.allclose(v1, v)  # the step moved
         if fast.has_coulomb:
             flags.append(fast._maybe)

@@ -399,6 +399,8 @@ class _Dynamics:
         g, dlt = _ARS_G, _ARS_D
         model, data = self._solver(h)
         z, D = self._zero_v, self.damping
+        if self.lean:
+            return self._imex_lean(q, v, tau, h, model, data)
         a1 = pin.aba(self.model, self.data, q, v, self._input(t, q, v, tau))
         q2 = self.integrate(q, (g * h) * v)
         w2 = v + (g * h) * a1
@@ -409,6 +411,23 @@ class _Dynamics:
         w3 = v + h * (dlt * a1 + (1.0 - dlt) * a2 + (1.0 - g) * i2)
         i3 = pin.aba(model, data, q3, z, -D * w3)
         return q3, w3 + (g * h) * i3
+
+    def _imex_lean(self, q, v, tau, h, model, data):
+        """:meth:`imex` for a vector configuration space and no disturbance (fewer calls)."""
+        m0, d0, aba, sign, z = self.model, self.data, pin.aba, np.sign, self._zero_v
+        X, minus_D = self.coulomb, -self.damping
+        gh, hd = _ARS_G * h, _ARS_D * h
+        hd1, hg1 = h - hd, h - gh
+        a1 = aba(m0, d0, q, v, tau - X * sign(v))
+        q2 = q + gh * v
+        w2 = v + gh * a1
+        i2 = aba(model, data, q2, z, minus_D * w2)  # g_I at stage 2
+        v2 = w2 + gh * i2
+        a2 = aba(m0, d0, q2, v2, tau - X * sign(v2))
+        q3 = q + hd * v + hd1 * v2
+        w3 = v + hd * a1 + hd1 * a2 + hg1 * i2
+        i3 = aba(model, data, q3, z, minus_D * w3)
+        return q3, w3 + gh * i3
 
     def step(self, integrator: str, t, q, v, tau, h):
         if integrator == "rk4":
@@ -440,11 +459,11 @@ class _Dynamics:
     def crossings(self, v0, v1) -> np.ndarray:
         """Joints with Coulomb friction whose velocity may have changed sign in a step.
 
-        Either the sign differs at the ends, or the velocity came closer to zero than its
-        change over the step (it may have touched zero and come back: a grazing).
+        The velocity came closer to zero than its change over the step: it may have touched
+        zero and come back (a grazing); a sign that differs at the ends is such a case too
+        (then ``|v₁ − v₀| = |v₀| + |v₁|``), as is one end at zero.
         """
-        a0, a1 = np.abs(v0), np.abs(v1)
-        maybe = (np.sign(v1) != np.sign(v0)) | (np.minimum(a0, a1) < np.abs(v1 - v0))
+        maybe = np.minimum(np.abs(v0), np.abs(v1)) < np.abs(v1 - v0)
         return self.coulomb_joints & maybe
 
     def chattering(self, t: float) -> bool:
