@@ -20,6 +20,7 @@ is held between them and advanced by forward Euler, ``θ̂_{k+1} = θ̂_k + (t_{
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -41,6 +42,34 @@ _coriolis_matrix = pin.computeCoriolisMatrix
 def sat(x: np.ndarray) -> np.ndarray:
     """The saturation of Section IV: ``clip(x, −1, 1)``."""
     return np.clip(x, -1.0, 1.0)
+
+
+class _Plan(NamedTuple):
+    """What the compiled step needs (see :mod:`rasmc.controllers._kernel` for the arrays)."""
+
+    prepare: Any  # the compiled halves of the step
+    law: Any
+    n_rigid: int  # rigid columns of the full regressor (10 per body)
+    W: np.ndarray  # work rows: e, ė, S, τ, k, a_r, switch, S_φ
+    J: np.ndarray  # per joint: c, φ, δ, d¹, d², d³, 1 + margin, floor
+    TH: np.ndarray  # [θ̂_E, θ̂_R], rate, scratch, A
+    G: np.ndarray  # Γ
+    Pi: np.ndarray  # column pointers and rows of the column map P
+    Pv: np.ndarray  # its values
+    Y: np.ndarray  # scratch for [Y_E Y_R]
+    L: int  # estimated parameters
+    flags: int  # form, adaptation, diagonal Γ, Coriolis kind
+    kind: int  # Coriolis kind: 0 none, 1 nominal, 2 |B v|, 3 a bound called from Python
+    C: np.ndarray  # zeros for kinds 0 and 2
+    Bt: np.ndarray  # B of kind 2
+    continuous: bool  # the robot has continuous joints
+    zero: np.ndarray
+    c: np.ndarray  # views of J and W passed each step
+    a_r: np.ndarray
+    tau: np.ndarray
+    model: Any
+    reg_data: Any  # Pinocchio data of the regressor call
+    cor_data: Any  # and of the Coriolis call (kind 1)
 
 
 class RobustAdaptiveSMC(AdaptiveController):
@@ -179,7 +208,7 @@ class RobustAdaptiveSMC(AdaptiveController):
         if q.shape != self._shape_q or v.shape != self._shape_v:
             self._errors(q, v, q_d, v_d)  # raises the ShapeError
         self._step(t, q, v, as_c(q_d, float), as_c(v_d, float), as_c(a_d, float))
-        return plan[19].copy()  # τ (non-finite ones included)
+        return plan.tau.copy()  # τ (non-finite ones included)
 
     def _compute_numpy(self, t, q, v, q_d, v_d, a_d):
         """The law in numpy, one call per term: the reference for the compiled step."""
@@ -221,8 +250,8 @@ class RobustAdaptiveSMC(AdaptiveController):
     def last_step(self) -> ControlStep | None:
         """What the last step computed (built on demand after a compiled step)."""
         if self._fresh:
-            W, L = self._plan[3], self.partition.n_estimated
-            theta = self._plan[5][0, :L].copy()
+            W, L = self._plan.W, self.partition.n_estimated
+            theta = self._plan.TH[0, :L].copy()
             W = W.copy()
             return ControlStep(W[3], W[0], W[1], W[2], theta, W[4])
         return self._last_step
@@ -245,7 +274,7 @@ class RobustAdaptiveSMC(AdaptiveController):
         plan = self._plan if self._plan is not None else self._make_plan()
         if not plan or type(self).compute_torque is not RobustAdaptiveSMC.compute_torque:
             return None
-        return self._step, plan[3], plan[5][0, : self.partition.n_estimated]
+        return self._step, plan.W, plan.TH[0, : self.partition.n_estimated]
 
     def _make_plan(self):
         """Everything the compiled step needs, or ``False`` to use the numpy law.
@@ -325,36 +354,38 @@ class RobustAdaptiveSMC(AdaptiveController):
         self._segments = [(float(t0), *ds) for t0, ds in zip(db.times, db.values, strict=True)]
         self._seg_lo, self._seg_hi = np.inf, -np.inf  # none yet: the first step sets it
         cdata = bound._data if kind == 1 else None
-        plan = (
-            *jit,
-            regressor.n_rigid,
-            W,
-            J,
-            TH,
-            np.ascontiguousarray(g, float),
-            Pi,
-            Pv,
-            np.zeros((nv, m)),
-            L,
-            flags,
-            kind,
-            np.zeros((nv, nv)),
-            Bt,
-            robot.has_continuous_joints,
-            np.zeros(nv),
-            J[0],  # c
-            W[5],  # a_r
-            W[3],  # τ
-            robot.model,
-            self._reg_data,
-            cdata,
+        prepare, law = jit
+        plan = _Plan(
+            prepare=prepare,
+            law=law,
+            n_rigid=regressor.n_rigid,
+            W=W,
+            J=J,
+            TH=TH,
+            G=np.ascontiguousarray(g, float),
+            Pi=Pi,
+            Pv=Pv,
+            Y=np.zeros((nv, m)),
+            L=L,
+            flags=flags,
+            kind=kind,
+            C=np.zeros((nv, nv)),
+            Bt=Bt,
+            continuous=robot.has_continuous_joints,
+            zero=np.zeros(nv),
+            c=J[0],
+            a_r=W[5],
+            tau=W[3],
+            model=robot.model,
+            reg_data=self._reg_data,
+            cor_data=cdata,
         )
         self._plan = plan
         return plan
 
     def _set_segment(self, t: float) -> None:
         """Rows 3–5 of ``J``: the disturbance bound's ``(d¹, d², d³)`` in force at ``t``."""
-        segments, J = self._segments, self._plan[4]
+        segments, J = self._segments, self._plan.J
         k = max(int(np.searchsorted([s[0] for s in segments], t, side="right")) - 1, 0)
         J[3], J[4], J[5] = segments[k][1:]
         self._seg_lo = segments[k][0] if k else -np.inf
