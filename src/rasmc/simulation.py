@@ -858,7 +858,6 @@ def simulate(
     clip = plant.saturate & np.isfinite(effort) & (effort > 0)
     any_clip = bool(clip.any())
     bound = np.where(clip, effort, np.inf)
-    lo_lim, hi_lim = true0.coordinate_limits()
 
     # e, ė, S, τ and k of a step in one block row: the compiled step writes them as the
     # rows 0–4 of its work array, so one assignment logs them.
@@ -926,24 +925,7 @@ def simulate(
         if not any_clip:  # not logged step by step: the torque is applied as computed
             arrays["tau_applied"] = arrays["tau"].copy()
         arrays.update(
-            _derived(
-                arrays,
-                n_rows,
-                ts,
-                Qd,
-                Vd,
-                Ad,
-                true0,
-                plant,
-                segments,
-                theta_true_of,
-                gamma,
-                phi,
-                L,
-                lo_lim,
-                hi_lim,
-                noisy,
-            )
+            _derived(arrays, plant, segments, theta_true_of, ts, (Qd, Vd, Ad), gamma, phi)
         )
         info = {
             "completed": completed,
@@ -1086,30 +1068,21 @@ def simulate(
 
 
 def _derived(
-    arrays,
-    n,
-    ts,
-    Qd,
-    Vd,
-    Ad,
-    true0,
-    plant,
-    segments,
-    theta_true_of,
-    gamma,
-    phi,
-    L,
-    lo_lim,
-    hi_lim,
-    noisy,
+    arrays, plant, segments, theta_true_of, ts, reference, gamma, phi
 ) -> dict[str, np.ndarray]:
     """The logs that only the result needs, computed after the run from the logged rows.
 
-    Time, reference, measurement copies, saturation and limit flags, the disturbance at the
-    sample instants, ``θ_E`` of the plant and the Lyapunov functions of eqs. (13), (26).
+    Time, reference (``reference = (Q_d, V_d, A_d)`` at every control instant), measurement
+    copies, saturation and limit flags, the disturbance at the sample instants, ``θ_E`` of
+    the plant and the Lyapunov functions of eqs. (13), (26) (with the controller's ``Γ`` and
+    ``φ``; none without ``Γ``).
     """
     q, v, S, th_hat = arrays["q"], arrays["v"], arrays["S"], arrays["theta_hat"]
+    Qd, Vd, Ad = reference
+    true0, (n, L) = plant.robot, th_hat.shape
     nv = true0.nv
+    lo_lim, hi_lim = true0.coordinate_limits()
+    noisy = bool(plant.noise_q or plant.noise_v)
     out: dict[str, np.ndarray] = {"t": ts[:n].copy(), "v_d": Vd[:n].copy(), "a_d": Ad[:n].copy()}
     if true0.has_continuous_joints:
         out["q_d"] = np.array([true0.configuration(x) for x in Qd[:n]]).reshape(n, true0.nq)
