@@ -7,10 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rasmc._validation import as_vector
 from rasmc.exceptions import ShapeError
 from rasmc.robot import Robot
 
-__all__ = ["ControlStep", "Controller"]
+__all__ = ["ControlStep", "Controller", "ModelPD"]
 
 
 @dataclass(frozen=True)
@@ -84,16 +85,6 @@ class Controller(ABC):
         return {"type": type(self).__name__}
 
     # ------------------------------------------------------------------ helpers
-    def _use_parameters(self, parameterization, theta) -> None:
-        """Take the model as ``Y_user(q, v, a) θ`` of ``parameterization`` (checked size)."""
-        theta = np.asarray(theta, float).reshape(-1)
-        if theta.shape != (parameterization.size,):
-            raise ShapeError(
-                f"theta has {theta.size} values; the parameterisation has {parameterization.size}."
-            )
-        self._parameterization = parameterization
-        self._theta = theta
-
     def _errors(self, q, v, q_d, v_d) -> tuple[np.ndarray, np.ndarray]:
         robot = self.robot
         q = np.asarray(q, float)
@@ -106,3 +97,47 @@ class Controller(ABC):
         if not robot.has_continuous_joints:
             return q - q_d, v - v_d
         return robot.difference(robot.configuration(q_d), q), v - v_d
+
+
+class ModelPD(Controller):
+    """PD gains on the error and a model: what computed torque and PD + gravity share.
+
+    The model is the robot itself, or a parameterisation with values (:meth:`_use_parameters`).
+
+    Args:
+        robot: The model.
+        kp, kd: The gains ``K_p = diag(kp)``, ``K_d = diag(kd)`` > 0, scalar or ``(nv,)``;
+            ``kp_name``, ``kd_name`` name them in errors.
+    """
+
+    def __init__(self, robot: Robot, *, kp, kd, kp_name: str = "kp", kd_name: str = "kd"):
+        super().__init__(robot)
+        self.kp = as_vector(kp, robot.nv, kp_name, sign="positive")
+        self.kd = as_vector(kd, robot.nv, kd_name, sign="positive")
+        self._parameterization = None
+        self._theta: np.ndarray | None = None
+
+    def _use_parameters(self, parameterization, theta) -> None:
+        """Take the model as ``Y_user(q, v, a) θ`` of ``parameterization`` (checked size)."""
+        theta = np.asarray(theta, float).reshape(-1)
+        if theta.shape != (parameterization.size,):
+            raise ShapeError(
+                f"theta has {theta.size} values; the parameterisation has {parameterization.size}."
+            )
+        self._parameterization = parameterization
+        self._theta = theta
+
+    def _logged(self, tau, e, e_dot) -> np.ndarray:
+        """Set :attr:`last_step` for ``tau`` (no sliding variable, estimate or gain)."""
+        zeros = np.zeros(self.robot.nv)
+        self.last_step = ControlStep(tau, e, e_dot, zeros, np.zeros(0), zeros)
+        return tau
+
+    def to_dict(self) -> dict:
+        return {
+            "type": type(self).__name__,
+            "kp": self.kp.tolist(),
+            "kd": self.kd.tolist(),
+            "model": "parameters" if self._parameterization is not None else "robot",
+            "theta": None if self._theta is None else self._theta.tolist(),
+        }

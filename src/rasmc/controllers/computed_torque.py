@@ -12,15 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from rasmc._validation import as_vector
-from rasmc.controllers.base import Controller, ControlStep
+from rasmc.controllers.base import ModelPD
 from rasmc.parameters import Parameterization
 from rasmc.robot import Robot
 
 __all__ = ["ComputedTorque"]
 
 
-class ComputedTorque(Controller):
+class ComputedTorque(ModelPD):
     """Computed torque (inverse dynamics) with PD feedback on the error.
 
     The model is either a :class:`Robot` (its ``rnea`` plus its URDF friction) or a
@@ -37,12 +36,8 @@ class ComputedTorque(Controller):
     name = "computed_torque"
 
     def __init__(self, robot: Robot, *, kp=9.0, kd=6.0, include_friction: bool = True) -> None:
-        super().__init__(robot)
-        self.kp = as_vector(kp, robot.nv, "kp", sign="positive")
-        self.kd = as_vector(kd, robot.nv, "kd", sign="positive")
+        super().__init__(robot, kp=kp, kd=kd)
         self.include_friction = include_friction
-        self._parameterization: Parameterization | None = None
-        self._theta: np.ndarray | None = None
 
     @classmethod
     def from_parameters(
@@ -63,15 +58,4 @@ class ComputedTorque(Controller):
             tau = self.robot.inverse_dynamics(q, v, a_cmd)
             if self.include_friction:
                 tau = tau + self.robot.friction_torque(v)
-        zeros = np.zeros(self.robot.nv)
-        self.last_step = ControlStep(tau, e, e_dot, zeros, np.zeros(0), zeros)
-        return tau
-
-    def to_dict(self) -> dict:
-        return {
-            "type": type(self).__name__,
-            "kp": self.kp.tolist(),
-            "kd": self.kd.tolist(),
-            "model": "parameters" if self._parameterization is not None else "robot",
-            "theta": None if self._theta is None else self._theta.tolist(),
-        }
+        return self._logged(tau, e, e_dot)

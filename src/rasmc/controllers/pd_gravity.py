@@ -14,15 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from rasmc._validation import as_vector
-from rasmc.controllers.base import Controller, ControlStep
+from rasmc.controllers.base import ModelPD
 from rasmc.parameters import Parameterization
 from rasmc.robot import Robot
 
 __all__ = ["PDGravity"]
 
 
-class PDGravity(Controller):
+class PDGravity(ModelPD):
     """PD feedback on the error plus the nominal model's gravity torque ``Ĝ(q)``.
 
     The gravity model is either a :class:`Robot` (its ``gravity(q)``) or a
@@ -38,11 +37,9 @@ class PDGravity(Controller):
     name = "pd_gravity"
 
     def __init__(self, robot: Robot, *, kp, kd) -> None:
-        super().__init__(robot)
-        self.kp = as_vector(kp, robot.nv, "kp (the stiffness K_p)", sign="positive")
-        self.kd = as_vector(kd, robot.nv, "kd (the damping K_d)", sign="positive")
-        self._parameterization: Parameterization | None = None
-        self._theta: np.ndarray | None = None
+        super().__init__(
+            robot, kp=kp, kd=kd, kp_name="kp (the stiffness K_p)", kd_name="kd (the damping K_d)"
+        )
 
     @classmethod
     def from_parameters(
@@ -65,15 +62,4 @@ class PDGravity(Controller):
         """``τ = Ĝ(q) − K_p e − K_d ė``."""
         e, e_dot = self._errors(q, v, q_d, v_d)
         tau = self.gravity(np.asarray(q, float)) - self.kp * e - self.kd * e_dot
-        zeros = np.zeros(self.robot.nv)
-        self.last_step = ControlStep(tau, e, e_dot, zeros, np.zeros(0), zeros)
-        return tau
-
-    def to_dict(self) -> dict:
-        return {
-            "type": type(self).__name__,
-            "kp": self.kp.tolist(),
-            "kd": self.kd.tolist(),
-            "model": "parameters" if self._parameterization is not None else "robot",
-            "theta": None if self._theta is None else self._theta.tolist(),
-        }
+        return self._logged(tau, e, e_dot)
