@@ -113,6 +113,28 @@ class Limit:
             f"{self.bound:.4g} (margin {self.margin:.3g}); {self.note}"
         )
 
+    @classmethod
+    def per_joint(cls, name, joints, value, bound, t=math.nan, note="", only=None) -> list[Limit]:
+        """One limit per joint; ``value``, ``bound``, ``t`` are per joint or one for all.
+
+        ``note`` is a string, or a function of the joint's index; ``only`` a mask of the
+        joints that have the limit.
+        """
+        n = len(joints)
+        value, bound, t = (np.broadcast_to(np.asarray(x, float), (n,)) for x in (value, bound, t))
+        return [
+            cls(
+                name,
+                j,
+                float(value[i]),
+                float(bound[i]),
+                float(t[i]),
+                note(i) if callable(note) else note,
+            )
+            for i, j in enumerate(joints)
+            if only is None or only[i]
+        ]
+
     def to_dict(self) -> dict:
         return {
             "name": self.name,
@@ -428,17 +450,14 @@ def design(
     # Γ is sized on the slope before the raise: a larger d only helps eq. (25)'s bound.
     slope_adapt = slope.copy()
     slope = np.where(pinned_joints, np.minimum(np.maximum(slope, b), layer_fraction * d_max), slope)
-    for i, j in enumerate(robot.dof_names):
-        limits.append(
-            Limit(
-                "sampled layer",
-                j,
-                float(slope[i]),
-                float(d_max[i]),
-                float(m_t[i]),
-                f"k/phi < b(1+coth(bT/2m)) = 2m/T for b=0, m = {m[i]:.3g} (eqs. (23)-(24))",
-            )
-        )
+    limits += Limit.per_joint(
+        "sampled layer",
+        robot.dof_names,
+        slope,
+        d_max,
+        m_t,
+        lambda i: f"k/phi < b(1+coth(bT/2m)) = 2m/T for b=0, m = {m[i]:.3g} (eqs. (23)-(24))",
+    )
     lam = slope / m  # bandwidth of the loop on s_i [1/s]
 
     # 1b. Outside the layer the Coriolis term of eq. (24), sum_j f_ij |s_phi,j|, is a slope
@@ -463,18 +482,15 @@ def design(
     coriolis = "nominal"
     if np.any(CORIOLIS_SPEED_FACTOR * cor > d_max):
         coriolis = "zero"
-    for i, j in enumerate(robot.dof_names):
-        limits.append(
-            Limit(
-                "sampled Coriolis",
-                j,
-                float(CORIOLIS_SPEED_FACTOR * cor[i]),
-                float(d_max[i]) if coriolis == "nominal" else math.inf,
-                float(c_t[i]),
-                f"{CORIOLIS_SPEED_FACTOR:g} x [(1+margin) sum_j |C_ij| + floor |v|] is a "
-                "slope on s_phi,i (eq. (24)); beyond it the term is dropped",
-            )
-        )
+    limits += Limit.per_joint(
+        "sampled Coriolis",
+        robot.dof_names,
+        CORIOLIS_SPEED_FACTOR * cor,
+        d_max if coriolis == "nominal" else math.inf,
+        c_t,
+        f"{CORIOLIS_SPEED_FACTOR:g} x [(1+margin) sum_j |C_ij| + floor |v|] is a "
+        "slope on s_phi,i (eq. (24)); beyond it the term is dropped",
+    )
     if coriolis == "zero":
         cor[:] = 0.0
 
@@ -556,31 +572,25 @@ def design(
         better = tau > peak
         peak[better], peak_t[better] = tau[better], ts[k]
     limited = np.isfinite(effort) & (effort > 0)
-    for i, j in enumerate(robot.dof_names):
-        if limited[i]:
-            limits.append(
-                Limit(
-                    "effort",
-                    j,
-                    float(peak[i]),
-                    float(effort[i]),
-                    float(peak_t[i]),
-                    "|Y(q_d, v_d, a_d) theta_hat| + k_i vs the URDF effort limit (eq. (23))",
-                )
-            )
+    limits += Limit.per_joint(
+        "effort",
+        robot.dof_names,
+        peak,
+        effort,
+        peak_t,
+        "|Y(q_d, v_d, a_d) theta_hat| + k_i vs the URDF effort limit (eq. (23))",
+        only=limited,
+    )
 
     # 5. The precision: phi_i / c_i against the target (reachable at this rate?).
-    for i, j in enumerate(robot.dof_names):
-        limits.append(
-            Limit(
-                "precision",
-                j,
-                float(prec[i]),
-                target,
-                note="|e_i| <~ phi_i / c_i (Section IV); phi_i >= 2 sum_j |Y_R,ij| A_j / d_i "
-                "with d_i capped by the sampling",
-            )
-        )
+    limits += Limit.per_joint(
+        "precision",
+        robot.dof_names,
+        prec,
+        target,
+        note="|e_i| <~ phi_i / c_i (Section IV); phi_i >= 2 sum_j |Y_R,ij| A_j / d_i "
+        "with d_i capped by the sampling",
+    )
     return GainDesign(
         c=c_vec,
         phi=phi,
@@ -673,19 +683,17 @@ def check_gains(
             np.asarray(phi, float), (n,)
         )
         d_max = sampled_slope_limit(m, np.maximum(robot.damping, 0.0), T)
-        for i, j in enumerate(robot.dof_names):
-            limits.append(
-                Limit(
-                    "sampled layer",
-                    j,
-                    float(slope[i]),
-                    float(d_max[i]),
-                    float(m_t[i]),
-                    f"(sum|Y_R|A + delta)/phi < b(1+coth(bT/2m)) (= 2m/T for b=0), "
-                    f"m = {m[i]:.3g}; "
-                    "lower delta or widen phi (eqs. (23)-(24))",
-                )
-            )
+        limits += Limit.per_joint(
+            "sampled layer",
+            robot.dof_names,
+            slope,
+            d_max,
+            m_t,
+            lambda i: (
+                "(sum|Y_R|A + delta)/phi < b(1+coth(bT/2m)) (= 2m/T for b=0), "
+                f"m = {m[i]:.3g}; lower delta or widen phi (eqs. (23)-(24))"
+            ),
+        )
         L = partition.n_estimated
         if L:
             w, V = np.linalg.eigh(gamma_matrix(gamma, L))
