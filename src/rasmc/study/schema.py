@@ -58,7 +58,7 @@ import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
@@ -115,10 +115,22 @@ def _known_keys(model: type[BaseModel], data: Any, where: str) -> Any:
     return data
 
 
-class AxisSpec(BaseModel):
-    """One axis: a scenario key path and a list of values or a distribution."""
+class _Table(BaseModel):
+    """A closed, read-only table of a study file; ``_where`` names it in messages."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+    _where: ClassVar[str] = "a study table"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keys(cls, data: Any) -> Any:
+        return _known_keys(cls, data, cls._where)
+
+
+class AxisSpec(_Table):
+    """One axis: a scenario key path and a list of values or a distribution."""
+
+    _where: ClassVar[str] = "[[axis]]"
 
     key: str
     name: str | None = None
@@ -133,11 +145,6 @@ class AxisSpec(BaseModel):
     size: int | None = None
     count: int | None = None
     seed: int | None = None
-
-    @model_validator(mode="before")
-    @classmethod
-    def _keys(cls, data: Any) -> Any:
-        return _known_keys(cls, data, "[[axis]]")
 
     @field_validator("key")
     @classmethod
@@ -223,20 +230,15 @@ class AxisSpec(BaseModel):
         return self.distribution is not None
 
 
-class ControllerSpec(BaseModel):
+class ControllerSpec(_Table):
     """A named controller variant: a kind and its options."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    _where: ClassVar[str] = "[controllers.NAME]"
 
     kind: str
     kp: float | list[float] | None = None
     kd: float | list[float] | None = None
     set: dict[str, Any] = {}
-
-    @model_validator(mode="before")
-    @classmethod
-    def _keys(cls, data: Any) -> Any:
-        return _known_keys(cls, data, "[controllers.NAME]")
 
     @field_validator("kind")
     @classmethod
@@ -248,19 +250,14 @@ class ControllerSpec(BaseModel):
         return v
 
 
-class MatchSpec(BaseModel):
+class MatchSpec(_Table):
     """Targets for "which setting comes closest": ``axis`` value → figures per joint."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    _where: ClassVar[str] = "[match]"
 
     axis: str
     metric: str = "tail_max_abs_error"
     targets: dict[str, list[float]]
-
-    @model_validator(mode="before")
-    @classmethod
-    def _keys(cls, data: Any) -> Any:
-        return _known_keys(cls, data, "[match]")
 
     @field_validator("targets")
     @classmethod
@@ -273,10 +270,10 @@ class MatchSpec(BaseModel):
         return v
 
 
-class StudyHeader(BaseModel):
+class StudyHeader(_Table):
     """The ``[study]`` table."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    _where: ClassVar[str] = "[study]"
 
     name: str = "study"
     description: str = ""
@@ -287,11 +284,6 @@ class StudyHeader(BaseModel):
     tolerance: float | None = None
     dask: str | None = None
     set: dict[str, Any] = {}
-
-    @model_validator(mode="before")
-    @classmethod
-    def _keys(cls, data: Any) -> Any:
-        return _known_keys(cls, data, "[study]")
 
     @field_validator("controllers")
     @classmethod
@@ -317,10 +309,8 @@ class StudyHeader(BaseModel):
         return v
 
 
-class StudySpec(BaseModel):
+class StudySpec(_Table):
     """A whole study file (see the module documentation)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     study: StudyHeader
     axis: list[AxisSpec] = []
