@@ -166,7 +166,7 @@ def test_damaged_result_files_give_a_rasmc_error_or_the_result(
 # ------------------------------------------------------------------ scenarios
 def _scenario_bases() -> list[dict]:
     from rasmc.scenario import preset_path
-    from rasmc.scenario.load import _read_toml
+    from rasmc.scenario.load import _read as _read_toml
 
     return [_read_toml(preset_path(n)) for n in ("paper_example1", "two_link_computed_torque")]
 

@@ -615,7 +615,7 @@ def test_schema_documents_units():
 
 
 def test_toml_writer_joins_short_arrays_and_keeps_the_values():
-    from rasmc.scenario.load import _compact, tomli_w
+    from rasmc._tables import dump_toml
 
     data = {
         "a": [1.0, 2.0],
@@ -623,7 +623,7 @@ def test_toml_writer_joins_short_arrays_and_keeps_the_values():
         "m": [[1.0, 0.0], [0.0, 1.0]],
         "long": [0.123456789] * 12,
     }
-    text = _compact(tomli_w.dumps(data))
+    text = dump_toml(data)
     assert tomllib.loads(text) == data
     assert "a = [1.0, 2.0]\n" in text and "    [1.0, 0.0],\n" in text
     assert "long = [\n" in text  # longer than 80 characters: one item per line

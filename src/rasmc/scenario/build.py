@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rasmc._tables import check, show
 from rasmc._validation import as_vector
 from rasmc.exceptions import RasmcError, ScenarioError, UnknownJointError
 from rasmc.scenario import schema
-from rasmc.scenario.schema import show
 
 if TYPE_CHECKING:
     from rasmc.scenario.load import Scenario
@@ -308,8 +308,8 @@ def _simulate_kwargs(s: schema.Simulation) -> dict:
 
 def build(sc: Scenario) -> ScenarioObjects:
     """The objects of a scenario (see :meth:`Scenario.build`)."""
-    robot = _robot(schema.validate(sc.to_dict()).robot, sc.base_dir)
-    m = schema.validate(sc.to_dict(), nv=robot.nv)  # vectors of nv numbers
+    robot = _robot(sc.robot, sc.base_dir)
+    m = check(schema.ScenarioModel, sc.to_dict(), ScenarioError, nv=robot.nv)  # nv-vectors
     payload = None if m.plant.payload is None else _payload(m.plant.payload, robot)
     plant = _plant(m.plant, robot, payload)
     reference = _reference(m.reference, robot)

@@ -4,33 +4,24 @@ from __future__ import annotations
 
 import copy
 import os
-import re
-import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import tomli_w
+from pydantic import PrivateAttr
 
+from rasmc._tables import check, dump_toml, read_toml, shipped, shipped_file, show, tomllib
 from rasmc.exceptions import ScenarioError
-from rasmc.scenario.schema import freeze, show, validate
-
-if sys.version_info >= (3, 11):  # pragma: no cover - depends on the interpreter
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from rasmc.scenario.schema import ScenarioModel
 
 __all__ = ["Scenario", "list_presets", "load_scenario", "preset_path", "tomllib"]
 
-_SECTIONS = ("robot", "plant", "reference", "controller", "partition", "simulation", "outputs")
+_KIND = ("a preset", "presets", "scenario")
 
 
 def list_presets() -> list[str]:
     """Names of the scenarios shipped in ``rasmc/presets`` (``paper_example1``, ...)."""
-    folder = resources.files("rasmc").joinpath("presets")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped("rasmc")
 
 
 def preset_path(name: str) -> Path:
@@ -38,33 +29,12 @@ def preset_path(name: str) -> Path:
     if name not in list_presets():
         msg = f"no preset scenario named {name!r}; presets: {', '.join(list_presets())}"
         raise ScenarioError("", msg)
-    return Path(str(resources.files("rasmc").joinpath("presets", f"{name}.toml")))
+    return shipped_file(name, "rasmc", _KIND, ScenarioError)
 
 
-def _read_toml(path: Path) -> dict:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        msg = f"scenario file not found: {str(path)!r}; give a TOML file or a preset name"
-        raise ScenarioError("", f"{msg} ({', '.join(list_presets())})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError("", f"cannot read scenario file {str(path)!r}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError("", f"{str(path)!r} is not valid TOML: {exc}") from None
-
-
-def _source_path(source: str | os.PathLike, base_dir: Path | None) -> Path:
-    """The file of a preset name or a path (relative to ``base_dir``)."""
-    text = os.fspath(source)
-    is_name = isinstance(source, str) and not text.endswith(".toml")
-    is_name = is_name and "/" not in text and os.sep not in text
-    if is_name and text in list_presets():
-        return preset_path(text)
-    path = Path(text) if base_dir is None else base_dir / text
-    if is_name and not path.exists():
-        msg = f"{text!r} is neither a scenario file nor a preset; presets: "
-        raise ScenarioError("", msg + ", ".join(list_presets()))
-    return path
+def _read(path: Path) -> dict:
+    hint = f"; give a TOML file or a preset name ({', '.join(list_presets())})"
+    return read_toml(path, "scenario", ScenarioError, hint)
 
 
 def _merge(base: Mapping, top: Mapping) -> dict:
@@ -96,10 +66,10 @@ def _expand(data: Any, base_dir: Path | None, chain: tuple[str, ...]) -> tuple[d
         return data, base_dir or Path.cwd()
     if not isinstance(parent, str):
         raise ScenarioError("extends", f"must be a string, got {show(parent)}")
-    path = _source_path(parent, base_dir)
+    path = shipped_file(parent, "rasmc", _KIND, ScenarioError, base_dir)
     if str(path.resolve()) in chain:
         raise ScenarioError("extends", f"scenario files extend each other in a cycle: {path}")
-    merged, parent_dir = _expand(_read_toml(path), path.parent, (*chain, str(path.resolve())))
+    merged, parent_dir = _expand(_read(path), path.parent, (*chain, str(path.resolve())))
     robot = merged.get("robot")  # a parent's robot path stays relative to its folder
     if isinstance(robot, Mapping) and not Path(str(robot.get("path", "/"))).is_absolute():
         path = os.path.relpath(parent_dir / str(robot["path"]), base_dir)
@@ -107,64 +77,35 @@ def _expand(data: Any, base_dir: Path | None, chain: tuple[str, ...]) -> tuple[d
     return _merge(merged, data), base_dir or Path.cwd()
 
 
-def _compact(text: str) -> str:
-    """Join arrays of short scalars, which tomli-w writes one item per line, onto one line."""
+class Scenario(ScenarioModel):
+    """A checked scenario: every table with its defaults filled in (read-only).
 
-    def join(m: re.Match) -> str:
-        line = "[" + ", ".join(x.strip().rstrip(",") for x in m.group(1).splitlines()) + "]"
-        return line if len(line) <= 80 else m.group(0)
-
-    return re.sub(r"\[\n((?:[ ]+[^\[\]{}\n]+,\n)+)[ ]*\]", join, text)
-
-
-def _thaw(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {k: _thaw(v) for k, v in obj.items()}
-    return [_thaw(v) for v in obj] if isinstance(obj, (list, tuple)) else obj
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A checked scenario: every section with its defaults filled in (read-only).
-
-    Build one with :func:`load_scenario`. Sections are read-only mappings (lists become
-    tuples); :meth:`to_dict` gives plain, JSON-serialisable dictionaries and
-    :meth:`to_toml` a file that :func:`load_scenario` reads back to an equal scenario.
-
-    Attributes:
-        name: Name of the run (the default output folder is ``out/<name>``).
-        description: Free text.
-        robot, plant, reference, controller, partition, simulation, outputs: The sections
-            (their keys: :mod:`rasmc.scenario.schema`, or ``rasmc schema``).
-        base_dir: Folder against which a relative ``robot.path`` is resolved.
-        source: The file or preset it came from (``None`` for a mapping).
+    Build one with :func:`load_scenario`. Its tables (``robot``, ``plant``, ``reference``,
+    ``controller``, ``partition``, ``simulation``, ``outputs``; keys: ``rasmc schema``) read
+    as mappings of their given keys; :meth:`~rasmc._tables.Table.to_dict` gives plain,
+    JSON-serialisable dictionaries and :meth:`to_toml` a file that :func:`load_scenario`
+    reads back to an equal scenario. ``base_dir`` is the folder against which a relative
+    ``robot.path`` is resolved, ``source`` the file or preset it came from (``None`` for a
+    mapping); neither takes part in equality.
     """
 
-    name: str
-    description: str
-    robot: Mapping[str, Any]
-    plant: Mapping[str, Any]
-    reference: Mapping[str, Any]
-    controller: Mapping[str, Any]
-    partition: Mapping[str, Any]
-    simulation: Mapping[str, Any]
-    outputs: Mapping[str, Any]
-    base_dir: str = field(default=".", compare=False)
-    source: str | None = field(default=None, compare=False)
+    _base_dir: str = PrivateAttr(".")
+    _source: str | None = PrivateAttr(None)
 
     @classmethod
-    def _checked(cls, data: Mapping, base_dir: Path, source: str | None) -> Scenario:
-        d = validate(data).model_dump(exclude_none=True)
-        sections = {s: freeze(d[s]) for s in _SECTIONS}
-        return cls(d["name"], d["description"], **sections, base_dir=str(base_dir), source=source)
+    def _checked(cls, data: Mapping, base_dir: Path | str, source: str | None) -> Scenario:
+        scenario = check(cls, data, ScenarioError)
+        scenario._base_dir, scenario._source = str(base_dir), source
+        return scenario
+
+    base_dir = property(lambda self: self._base_dir, doc="Folder of relative robot paths.")
+    source = property(lambda self: self._source, doc="The file or preset it came from.")
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Scenario) and self.to_dict() == other.to_dict()
 
     def __hash__(self) -> int:
         return hash(self.to_toml())
-
-    def to_dict(self) -> dict:
-        """The scenario as plain dictionaries and lists (JSON-serialisable)."""
-        sections = {s: getattr(self, s) for s in _SECTIONS}
-        return _thaw({"name": self.name, "description": self.description} | sections)
 
     def to_toml(self, relative_to: str | os.PathLike | None = None) -> str:
         """The scenario as TOML text; ``load_scenario`` reads it back to an equal scenario.
@@ -178,7 +119,7 @@ class Scenario:
             path = Path(self.base_dir) / data["robot"]["path"]  # unchanged if absolute
             data["robot"]["path"] = os.path.relpath(path, relative_to)
         header = f"# rasmc scenario {self.name!r} (resolved: every default written out)\n"
-        return header + _compact(tomli_w.dumps(data))
+        return header + dump_toml(data)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
         """A new scenario with some keys replaced (checked again).
@@ -199,7 +140,7 @@ class Scenario:
             old = node.get(last)
             mergeable = isinstance(value, Mapping) and isinstance(old, Mapping) and not tables
             node[last] = _merge(old, value) if mergeable else value
-        return Scenario._checked(data, Path(self.base_dir), self.source)
+        return Scenario._checked(data, self.base_dir, self.source)
 
     @property
     def duration(self) -> float:
@@ -260,7 +201,7 @@ def load_scenario(
     elif isinstance(source, Mapping):
         scenario = Scenario._checked(*_expand(source, None, ()), None)
     else:
-        path = _source_path(source, None)
-        data, base = _expand(_read_toml(path), path.parent, (str(path.resolve()),))
+        path = shipped_file(source, "rasmc", _KIND, ScenarioError)
+        data, base = _expand(_read(path), path.parent, (str(path.resolve()),))
         scenario = Scenario._checked(data, base, str(source))
     return scenario.with_overrides(overrides) if overrides else scenario

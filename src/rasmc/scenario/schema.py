@@ -1,97 +1,41 @@
-"""The scenario schema: one strict, closed pydantic model per table.
+"""The scenario schema: one strict, closed pydantic model per table (``rasmc schema``).
 
-:func:`validate` turns the first pydantic error into a :class:`~rasmc.exceptions.ScenarioError`
-naming the key's path, what is allowed and what was given, with a close match for a misspelt
-key. Given ``nv`` (when building), vectors must hold ``nv`` numbers. ``rasmc schema`` prints
-:func:`json_schema`.
+The tables are :class:`rasmc._tables.Table` models: an error names the key's path, what is
+allowed and what was given. Validated with ``nv`` in the context (when building), vectors
+must hold ``nv`` numbers.
 """
 
 from __future__ import annotations
 
-import difflib
 import functools
 import operator
 import typing
 from collections.abc import Mapping
-from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
 from pydantic import (
     AfterValidator,
     BaseModel,
     BeforeValidator,
-    ConfigDict,
     Discriminator,
     Field,
     Tag,
-    ValidationError,
-    ValidationInfo,
-    WrapValidator,
     create_model,
     model_validator,
 )
-from pydantic_core import PydanticCustomError
 
 from rasmc._names import INTEGRATORS
-from rasmc.exceptions import ScenarioError
+from rasmc._tables import Table, choice, err, rule, show
 
-__all__ = ["ScenarioModel", "json_schema", "show", "validate"]
+__all__ = ["ScenarioModel", "json_schema"]
 
 _L = Field(min_length=1)  # a list must not be empty
-_HERE = "\0"  # the table in a message: "[<its path>]" (with its type), or "the top level"
-
-
-def show(value: Any) -> str:
-    """A value as it would be written in TOML (for error messages)."""
-    if isinstance(value, Mapping):
-        return "{" + ", ".join(f"{k} = {show(v)}" for k, v in value.items()) + "}"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(show(v) for v in value) + "]"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value) if isinstance(value, str) else str(value)
-
-
-def freeze(obj: Any) -> Any:
-    """Read-only mappings and tuples all the way down."""
-    if isinstance(obj, Mapping):
-        return MappingProxyType({k: freeze(v) for k, v in obj.items()})
-    return tuple(freeze(v) for v in obj) if isinstance(obj, (list, tuple)) else obj
-
-
-def _err(msg: str, at: str = "") -> PydanticCustomError:
-    """An error whose message is final; ``at`` extends the key path (``".phi"``, ``"[0]"``)."""
-    return PydanticCustomError("rasmc", "{msg}", {"msg": msg, "at": at})
-
-
-def _rule(text: str, size: str | None = None) -> WrapValidator:
-    """Report a failure as ``must be <text>, got <value>``.
-
-    With ``size``, a list must have as many items as the validation context says
-    (``{n}`` in ``text`` is then that number).
-    """
-
-    def check(value: Any, handler: Any, info: ValidationInfo) -> Any:
-        n = (info.context or {}).get(size)
-        try:
-            out = handler(value)
-            if n is None or not isinstance(out, list) or len(out) == n:
-                return out
-        except ValidationError:
-            pass
-        raise _err(f"must be {text.format(n=f'{n} ' if n else '')}, got {show(value)}")
-
-    return WrapValidator(check)
-
-
-def _choice(*values: str) -> Any:
-    return Annotated[Literal[values], _rule("one of " + ", ".join(map(repr, values)))]
 
 
 def _vec(item: Any, what: str) -> Any:
     """``what`` ("a number") or a list of them, ``nv`` of them when building."""
     items = Annotated[list[item], _L]
-    return Annotated[item | items, _rule(f"{what} or a list of {{n}}{what[2:]}s", "nv")]
+    return Annotated[item | items, rule(f"{what} or a list of {{n}}{what[2:]}s", "nv")]
 
 
 def _need(test: Any) -> AfterValidator:
@@ -112,32 +56,32 @@ def _listed(value: Any) -> Any:
 _F = Annotated[float, Field(allow_inf_nan=False)]
 _P = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 _N = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Pos = Annotated[_P, _rule("a positive number")]
-NonNeg = Annotated[_N, _rule("a non-negative number")]
-Int0 = Annotated[int, Field(ge=0), _rule("an integer >= 0")]
-Int1 = Annotated[int, Field(ge=1), _rule("an integer >= 1")]
-Bool = Annotated[bool, _rule("true or false")]
-Str = Annotated[str, _rule("a string")]
+Pos = Annotated[_P, rule("a positive number")]
+NonNeg = Annotated[_N, rule("a non-negative number")]
+Int0 = Annotated[int, Field(ge=0), rule("an integer >= 0")]
+Int1 = Annotated[int, Field(ge=1), rule("an integer >= 1")]
+Bool = Annotated[bool, rule("true or false")]
+Str = Annotated[str, rule("a string")]
 Vec = _vec(_F, "a number")
 PosVec = _vec(_P, "a positive number")
 NonNegVec = _vec(_N, "a non-negative number")
-List = Annotated[list[_F], _L, _rule("a list of {n}numbers", "nv")]
+List = Annotated[list[_F], _L, rule("a list of {n}numbers", "nv")]
 Name = Annotated[str, _L]
-Names = Annotated[list[Name], BeforeValidator(_listed), _rule("a list of names")]
+Names = Annotated[list[Name], BeforeValidator(_listed), rule("a list of names")]
 Values = Annotated[  # θ̂ values: "nominal", one per parameter, or name = value
     Literal["nominal"] | Annotated[list[_F], _L] | dict[str, _F],
-    _rule('"nominal", a list of numbers or a table name = value'),
+    rule('"nominal", a list of numbers or a table name = value'),
 ]
-Tree = Annotated[_F | list[_F | list[_F]], _rule("a number or a list (of lists) of numbers")]
+Tree = Annotated[_F | list[_F | list[_F]], rule("a number or a list (of lists) of numbers")]
 Gamma = Annotated[
     _P | Annotated[list[_P], _L] | Annotated[list[Annotated[list[_F], _L]], _L],
-    _rule("a positive number or a list of positive numbers (or an L×L SPD matrix)"),
+    rule("a positive number or a list of positive numbers (or an L×L SPD matrix)"),
 ]
 Links = Annotated[
     list[Name | int],
     BeforeValidator(lambda v: [v] if isinstance(v, (str, int)) else v),
     _L,
-    _rule(
+    rule(
         '"payload" (the link carrying plant.payload), or a list of link names, joint names '
         "or link indices (-1: the last link)"
     ),
@@ -146,30 +90,10 @@ Window = Annotated[
     list[_N],
     Field(min_length=2, max_length=2),
     _need(lambda w: w[0] < w[1]),
-    _rule("a list [t_start, t_end] of two non-negative numbers with t_start < t_end"),
+    rule("a list [t_start, t_end] of two non-negative numbers with t_start < t_end"),
 ]
-Inertia = Annotated[list[_F], _need(lambda x: len(x) in (3, 6)), _rule("a list of 3 or 6 numbers")]
-Point = Annotated[list[_F], Field(min_length=3, max_length=3), _rule("a list of 3 numbers")]
-
-
-class Table(BaseModel):
-    """A TOML table: strict, closed (an unknown key is refused with a close match)."""
-
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _keys(cls, data: Any) -> Any:
-        if not isinstance(data, Mapping):
-            raise _err(f"must be a table {_HERE}, got {show(data)}")
-        allowed = sorted(cls.model_fields)
-        for key in data:
-            if key not in allowed:
-                close = difflib.get_close_matches(str(key), allowed, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                msg = f"unknown key{hint}; valid keys in {_HERE}: {', '.join(allowed)}"
-                raise _err(msg, f".{key}")
-        return data
+Inertia = Annotated[list[_F], _need(lambda x: len(x) in (3, 6)), rule("a list of 3 or 6 numbers")]
+Point = Annotated[list[_F], Field(min_length=3, max_length=3), rule("a list of 3 numbers")]
 
 
 def _union(key: str, default: str, *models: type[Table]) -> Any:
@@ -214,7 +138,7 @@ class Robot(Table):
     def _one(self) -> Robot:
         given = [k for k in ("name", "path") if getattr(self, k) is not None]
         if len(given) != 1:
-            raise _err(
+            raise err(
                 "give exactly one of robot.name (a project or example-robot-data robot) "
                 f"and robot.path (a URDF file); got {given or 'neither'}"
             )
@@ -246,7 +170,7 @@ class Payload(Table):
     def _times(self) -> Payload:
         if self.drop_time is not None and self.drop_time <= self.pick_up_time:
             msg = f"must be later than plant.payload.pick_up_time = {self.pick_up_time}"
-            raise _err(f"{msg}, got {show(self.drop_time)}", ".drop_time")
+            raise err(f"{msg}, got {show(self.drop_time)}", ".drop_time")
         return self
 
 
@@ -286,7 +210,7 @@ class Plant(Table):
 
 # -------------------------------------------------------------------- [reference]
 _POSTURE = (
-    _choice("mid_range", "reference"),
+    choice("mid_range", "reference"),
     Field(None, description="positions are offsets from the mid-range or reference posture"),
 )
 Reference = _kinds(  # the keys of rasmc.trajectories (exciting: FourierSeries.exciting)
@@ -341,7 +265,7 @@ class Rasmc(Table):
     """
 
     type: Literal["rasmc"] = "rasmc"
-    form: _choice("boundary_layer", "sign") = "boundary_layer"
+    form: choice("boundary_layer", "sign") = "boundary_layer"
     c: PosVec | None = Field(None, description="C_s > 0 [1/s] (eq. 8); default 3 if any gain")
     gamma: Gamma | None = Field(None, description="Γ (eq. 12): a number, L numbers, an L×L matrix")
     delta: PosVec | None = Field(None, description="δ > 0 [N·m] (eq. 21); default 2 if any gain")
@@ -367,9 +291,9 @@ class Rasmc(Table):
     def _check(self) -> Rasmc:
         g = self.gamma
         if isinstance(g, list) and isinstance(g[0], list) and any(len(r) != len(g) for r in g):
-            raise _err(f"must be a square matrix of numbers, got {show(g)}", ".gamma")
+            raise err(f"must be a square matrix of numbers, got {show(g)}", ".gamma")
         if self.form == "boundary_layer" and self.phi is None and self.c is not None:
-            raise _err(
+            raise err(
                 "is required when controller.form = 'boundary_layer' and gains are given (the "
                 "layer thickness φ > 0 [rad/s]); leave out c, gamma and delta too for designed "
                 "gains, or use form = 'sign' for the discontinuous law",
@@ -377,12 +301,12 @@ class Rasmc(Table):
             )
         if self.form == "sign" and self.phi is not None:
             msg = "must not be given when controller.form = 'sign'; remove it, or set form = "
-            raise _err(msg + "'boundary_layer'", ".phi")
+            raise err(msg + "'boundary_layer'", ".phi")
         times = [s.t_start for s in self.disturbance_bound]
         for i in range(1, len(times)):
             if times[i] <= times[i - 1]:
                 msg = f"must be later than the previous segment's t_start = {times[i - 1]}"
-                raise _err(f"{msg}, got {times[i]}", f".disturbance_bound[{i}].t_start")
+                raise err(f"{msg}, got {times[i]}", f".disturbance_bound[{i}].t_start")
         return self
 
 
@@ -393,7 +317,7 @@ class ComputedTorque(Table):
     kp: PosVec = Field(9.0, description="[1/s²]")
     kd: PosVec = Field(6.0, description="[1/s]")
     include_friction: Bool = True
-    model: _choice("nominal", "estimates") = "nominal"
+    model: choice("nominal", "estimates") = "nominal"
     theta_hat_E0: Values = "nominal"
 
 
@@ -402,20 +326,20 @@ class Explicit(Table):
     """Estimated / robust parameters named one by one (or by shell patterns)."""
 
     helper: Literal[None] = Field(None, exclude=True)
-    parameterization: _choice("base", "full", "paper_two_link") = "base"
+    parameterization: choice("base", "full", "paper_two_link") = "base"
     r1: Pos | None = Field(None, description="paper_two_link only [m]")
-    estimated: Annotated[Literal["all"] | Names, _rule('"all" or a list of names')] = "all"
+    estimated: Annotated[Literal["all"] | Names, rule('"all" or a list of names')] = "all"
     robust: Names | None = Field(None, description="default: every parameter not estimated")
     robust_nominal: Values = "nominal"
     robust_bound: Annotated[
         _N | Annotated[list[_N], _L] | dict[str, _N],
-        _rule("a non-negative number, a list of them or a table name = value"),
+        rule("a non-negative number, a list of them or a table name = value"),
     ] = 0.0
 
     @model_validator(mode="after")
     def _r1(self) -> Explicit:
         if self.r1 is not None and self.parameterization != "paper_two_link":
-            raise _err("is only used with parameterization = 'paper_two_link'", ".r1")
+            raise err("is only used with parameterization = 'paper_two_link'", ".r1")
         return self
 
 
@@ -423,9 +347,9 @@ class DefaultHelper(Table):
     """:func:`rasmc.partitions.default_partition` on the base set, with its arguments."""
 
     helper: Literal["default"]
-    parameterization: _choice("base") = "base"
+    parameterization: choice("base") = "base"
     relative_uncertainty: NonNeg | None = None
-    friction: _choice("robust", "estimated") | None = None
+    friction: choice("robust", "estimated") | None = None
     viscous_bound: NonNeg | None = None
     coulomb_bound: NonNeg | None = None
 
@@ -446,9 +370,9 @@ class Simulation(Table):
     duration: Pos = Field(6.0, description="[s]")
     control_period: Pos = Field(1e-3, description="[s]")
     substeps: Annotated[
-        Literal["auto"] | Annotated[int, Field(ge=1)], _rule('an integer >= 1 or "auto"')
+        Literal["auto"] | Annotated[int, Field(ge=1)], rule('an integer >= 1 or "auto"')
     ] = Field("auto", description='plant steps per control period; "auto": from the plant')
-    integrator: _choice(*INTEGRATORS) = "auto"
+    integrator: choice(*INTEGRATORS) = "auto"
     q0: List | None = Field(None, description="joint coordinates [rad]")
     q0_deg: List | None = Field(None, description="joint coordinates [deg]")
     v0: List | None = Field(None, description="[rad/s]; default: the reference at t = 0")
@@ -457,7 +381,7 @@ class Simulation(Table):
     @model_validator(mode="after")
     def _q0(self) -> Simulation:
         if self.q0 is not None and self.q0_deg is not None:
-            raise _err("give either q0 [rad] or q0_deg [deg], not both", ".q0_deg")
+            raise err("give either q0 [rad] or q0_deg [deg], not both", ".q0_deg")
         return self
 
 
@@ -470,7 +394,7 @@ class Outputs(Table):
     )
     compare_label: Str = "compare"
     compare_max_abs_error: (
-        Annotated[list[_N], _L, _rule("a list of non-negative numbers")] | None
+        Annotated[list[_N], _L, rule("a list of non-negative numbers")] | None
     ) = Field(None, description="[rad]: printed next to the window's max |e_i|")
 
 
@@ -487,39 +411,6 @@ class ScenarioModel(Table):
     partition: _union("helper", "", Explicit, DefaultHelper, EstimateLinks) = Explicit()
     simulation: Simulation = Simulation()
     outputs: Outputs = Outputs()
-
-
-def _message(e: Mapping[str, Any]) -> tuple[str, str]:
-    """The key path and the message of a pydantic error (union tags are ``"=key=value"``)."""
-    loc, ctx = e["loc"], e.get("ctx") or {}
-    keys = [p for p in loc if not str(p).startswith("=")]
-    path = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in keys).lstrip(".")
-    if e["type"] == "rasmc":  # a table of a union is named with its type
-        last = str(loc[-1]) if loc else ""
-        key, _, tag = last[1:].partition("=")
-        kind = f" with {key} = {tag!r}" if last.startswith("=") and tag else ""
-        where = f"[{path}]{kind}" if path else "the top level"
-        return (path + ctx["at"]).lstrip("."), ctx["msg"].replace(_HERE, where)
-    if e["type"] == "union_tag_invalid":
-        key, given = ctx["tag"][1:].split("=", 1)
-        allowed = [t.strip("'").split("=")[-1] for t in ctx["expected_tags"].split(", ")]
-        msg = "must be one of " + ", ".join(repr(t) for t in allowed if t)
-        return f"{path}.{key}".lstrip("."), f"{msg}, got {given!r}" if given else "is required"
-    if e["type"] == "union_tag_not_found":
-        return path, f"must be a table [{path}], got {show(e['input'])}"
-    return path, "is required" if e["type"] == "missing" else e["msg"]
-
-
-def validate(data: Mapping[str, Any], **context: Any) -> ScenarioModel:
-    """The checked scenario model of a (merged) mapping; ``context``: ``nv`` sizes vectors.
-
-    Raises:
-        ScenarioError: for the first problem, naming the key's path.
-    """
-    try:
-        return ScenarioModel.model_validate(data, context=context)
-    except ValidationError as exc:
-        raise ScenarioError(*_message(exc.errors(include_url=False)[0])) from None
 
 
 def json_schema() -> dict:

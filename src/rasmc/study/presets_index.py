@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
+from rasmc._tables import shipped, shipped_file
 from rasmc.exceptions import StudyError
 
 __all__ = ["list_studies", "study_path"]
@@ -12,8 +12,7 @@ __all__ = ["list_studies", "study_path"]
 
 def list_studies() -> list[str]:
     """Names of the shipped study files (``paper_friction_mc``, ...)."""
-    folder = resources.files("rasmc.study").joinpath("presets")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped("rasmc.study")
 
 
 def study_path(name: str) -> Path:
@@ -24,4 +23,4 @@ def study_path(name: str) -> Path:
     """
     if name not in list_studies():
         raise StudyError("", f"no shipped study named {name!r}; studies: {list_studies()}")
-    return Path(str(resources.files("rasmc.study").joinpath("presets", f"{name}.toml")))
+    return shipped_file(name, "rasmc.study", ("", "", ""), StudyError)

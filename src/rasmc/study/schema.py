@@ -52,22 +52,15 @@ draw of each) and the samples combine as a product with the grid and the control
 
 from __future__ import annotations
 
-import difflib
 import math
 import os
-import sys
 from collections.abc import Mapping
-from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+from pydantic import ConfigDict, field_validator, model_validator
 
+from rasmc._tables import Table, check, close_match, read_toml, shipped_file
 from rasmc.exceptions import StudyError
-
-if sys.version_info >= (3, 11):  # pragma: no cover - depends on the interpreter
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "CONTROLLER_KINDS",
@@ -99,38 +92,17 @@ DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
     "choice": ("values",),
 }
 _SAMPLE_KEYS = ("low", "high", "mean", "std")
+_KIND = ("a shipped study", "shipped studies", "study")
 
 
-def _known_keys(model: type[BaseModel], data: Any, where: str) -> Any:
-    """Refuse a key the model does not have, with a close match and the valid keys."""
-    if isinstance(data, Mapping):
-        allowed = sorted(model.model_fields)
-        for key in data:
-            if key not in allowed:
-                close = difflib.get_close_matches(str(key), allowed, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                raise ValueError(
-                    f"unknown key {key!r}{hint}; valid keys in {where}: {', '.join(allowed)}"
-                )
-    return data
+class _Table(Table):
+    """A closed, read-only table of a study file (not strict: ``1`` is a float)."""
 
-
-class _Table(BaseModel):
-    """A closed, read-only table of a study file; ``_where`` names it in messages."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    _where: ClassVar[str] = "a study table"
-
-    @model_validator(mode="before")
-    @classmethod
-    def _keys(cls, data: Any) -> Any:
-        return _known_keys(cls, data, cls._where)
+    model_config = ConfigDict(strict=False)
 
 
 class AxisSpec(_Table):
     """One axis: a scenario key path and a list of values or a distribution."""
-
-    _where: ClassVar[str] = "[[axis]]"
 
     key: str
     name: str | None = None
@@ -175,8 +147,7 @@ class AxisSpec(_Table):
                 )
             return self
         if d not in DISTRIBUTIONS:
-            close = difflib.get_close_matches(d, DISTRIBUTIONS, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = close_match(d, DISTRIBUTIONS)
             raise ValueError(
                 f"axis {self.key!r}: distribution must be one of {', '.join(DISTRIBUTIONS)}"
                 f"{hint}, got {d!r}"
@@ -233,8 +204,6 @@ class AxisSpec(_Table):
 class ControllerSpec(_Table):
     """A named controller variant: a kind and its options."""
 
-    _where: ClassVar[str] = "[controllers.NAME]"
-
     kind: str
     kp: float | list[float] | None = None
     kd: float | list[float] | None = None
@@ -244,16 +213,13 @@ class ControllerSpec(_Table):
     @classmethod
     def _kind(cls, v: str) -> str:
         if v not in CONTROLLER_KINDS:
-            close = difflib.get_close_matches(v, CONTROLLER_KINDS, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = close_match(v, CONTROLLER_KINDS)
             raise ValueError(f"must be one of {', '.join(CONTROLLER_KINDS)}{hint}, got {v!r}")
         return v
 
 
 class MatchSpec(_Table):
     """Targets for "which setting comes closest": ``axis`` value → figures per joint."""
-
-    _where: ClassVar[str] = "[match]"
 
     axis: str
     metric: str = "tail_max_abs_error"
@@ -272,8 +238,6 @@ class MatchSpec(_Table):
 
 class StudyHeader(_Table):
     """The ``[study]`` table."""
-
-    _where: ClassVar[str] = "[study]"
 
     name: str = "study"
     description: str = ""
@@ -321,8 +285,7 @@ class StudySpec(_Table):
 
     @model_validator(mode="before")
     @classmethod
-    def _keys(cls, data: Any) -> Any:
-        data = _known_keys(cls, data, "the top level of a study file")
+    def _has_study(cls, data: Any) -> Any:
         if isinstance(data, Mapping) and "study" not in data:
             raise ValueError("a study file needs a [study] table with at least scenario = ...")
         return data
@@ -366,10 +329,9 @@ class StudySpec(_Table):
         known = [*CONTROLLER_KINDS, *self.controllers]
         for name in self.study.controllers or []:
             if name not in known:
-                close = difflib.get_close_matches(name, known, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
                 raise ValueError(
-                    f"study.controllers: unknown controller {name!r}{hint}; built in: "
+                    f"study.controllers: unknown controller {name!r}{close_match(name, known)}; "
+                    "built in: "
                     f"{', '.join(CONTROLLER_KINDS)}; or define [controllers.{name}]"
                 )
         if self.match is not None and self.match.axis not in columns:
@@ -393,31 +355,6 @@ class StudySpec(_Table):
         return out
 
 
-def _loc(loc: tuple) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in ("function-after", "function-before"):
-            continue
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
-def _message(err: ValidationError) -> tuple[str, str]:
-    e = err.errors()[0]
-    msg = str(e.get("msg", ""))
-    for prefix in ("Value error, ", "Assertion failed, "):
-        if msg.startswith(prefix):
-            msg = msg[len(prefix) :]
-    path = _loc(tuple(p for p in e.get("loc", ()) if not str(p).startswith("function")))
-    if e.get("type") not in ("value_error", "assertion_error"):
-        given = e.get("input")
-        msg = f"{msg}, got {given!r}" if "input" in e and not isinstance(given, dict) else msg
-    return path, msg
-
-
 def study_from_dict(data: Mapping[str, Any], base_dir: str | os.PathLike = ".") -> StudySpec:
     """Check a study given as a mapping (the content of a study file).
 
@@ -425,11 +362,7 @@ def study_from_dict(data: Mapping[str, Any], base_dir: str | os.PathLike = ".") 
         StudyError: an unknown key, a missing or wrong value; the message starts with the
             key's path.
     """
-    try:
-        return StudySpec.model_validate({**dict(data), "base_dir": str(base_dir)})
-    except ValidationError as err:
-        path, msg = _message(err)
-        raise StudyError(path, msg) from None
+    return check(StudySpec, {**dict(data), "base_dir": str(base_dir)}, StudyError)
 
 
 def load_study(source: str | os.PathLike | Mapping[str, Any]) -> StudySpec:
@@ -445,25 +378,5 @@ def load_study(source: str | os.PathLike | Mapping[str, Any]) -> StudySpec:
         return source
     if isinstance(source, Mapping):
         return study_from_dict(source)
-    path = Path(os.fspath(source))
-    text = os.fspath(source)
-    if not path.exists() and not text.endswith(".toml") and "/" not in text:
-        from rasmc.study.presets_index import list_studies, study_path
-
-        if text in list_studies():
-            path = study_path(text)
-        else:
-            raise StudyError(
-                "",
-                f"{text!r} is neither a study file nor a shipped study; shipped studies: "
-                f"{', '.join(list_studies())}",
-            )
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise StudyError("", f"study file not found: {str(path)!r}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StudyError("", f"cannot read study file {str(path)!r}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError("", f"{str(path)!r} is not valid TOML: {exc}") from None
-    return study_from_dict(raw, path.parent)
+    path = shipped_file(source, "rasmc.study", _KIND, StudyError)
+    return study_from_dict(read_toml(path, "study", StudyError), path.parent)
