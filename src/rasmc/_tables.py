@@ -21,7 +21,7 @@ from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, ValidationError, ValidationInfo, WrapValidator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, WrapValidator
 from pydantic import model_validator as _model_validator
 from pydantic_core import PydanticCustomError
 
@@ -32,6 +32,13 @@ else:  # pragma: no cover
 
 __all__ = [
     "HERE",
+    "Bool",
+    "Finite",
+    "Int0",
+    "Int1",
+    "NonNeg",
+    "Pos",
+    "Str",
     "Table",
     "check",
     "choice",
@@ -107,8 +114,28 @@ def rule(text: str, size: str | None = None) -> WrapValidator:
 
 
 def choice(*values: str) -> Any:
-    """One of the strings ``values``."""
-    return Annotated[Literal[values], rule("one of " + ", ".join(map(repr, values)))]
+    """One of the strings ``values`` (a misspelt one gets a close match)."""
+
+    def wrap(value: Any, handler: Any) -> Any:
+        if value in values:
+            return handler(value)
+        hint = close_match(value, values) if isinstance(value, str) else ""
+        raise err(f"must be one of {', '.join(map(repr, values))}, got {show(value)}{hint}")
+
+    return Annotated[Literal[values], WrapValidator(wrap)]
+
+
+_L = Field(min_length=1)  # a list must not be empty
+_F = Annotated[float, Field(allow_inf_nan=False)]
+_P = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+_N = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Pos = Annotated[_P, rule("a positive number")]
+NonNeg = Annotated[_N, rule("a non-negative number")]
+Finite = Annotated[_F, rule("a finite number")]
+Int0 = Annotated[int, Field(ge=0), rule("an integer >= 0")]
+Int1 = Annotated[int, Field(ge=1), rule("an integer >= 1")]
+Bool = Annotated[bool, rule("true or false")]
+Str = Annotated[str, rule("a string")]
 
 
 class Table(BaseModel):

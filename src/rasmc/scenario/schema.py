@@ -25,11 +25,25 @@ from pydantic import (
 )
 
 from rasmc._names import INTEGRATORS
-from rasmc._tables import Table, choice, err, rule, show
+from rasmc._tables import (
+    _F,
+    _L,
+    _N,
+    _P,
+    Bool,
+    Int0,
+    Int1,
+    NonNeg,
+    Pos,
+    Str,
+    Table,
+    choice,
+    err,
+    rule,
+    show,
+)
 
 __all__ = ["ScenarioModel", "json_schema"]
-
-_L = Field(min_length=1)  # a list must not be empty
 
 
 def _vec(item: Any, what: str) -> Any:
@@ -53,15 +67,6 @@ def _listed(value: Any) -> Any:
     return [value] if isinstance(value, (str, Mapping)) else value
 
 
-_F = Annotated[float, Field(allow_inf_nan=False)]
-_P = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-_N = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Pos = Annotated[_P, rule("a positive number")]
-NonNeg = Annotated[_N, rule("a non-negative number")]
-Int0 = Annotated[int, Field(ge=0), rule("an integer >= 0")]
-Int1 = Annotated[int, Field(ge=1), rule("an integer >= 1")]
-Bool = Annotated[bool, rule("true or false")]
-Str = Annotated[str, rule("a string")]
 Vec = _vec(_F, "a number")
 PosVec = _vec(_P, "a positive number")
 NonNegVec = _vec(_N, "a non-negative number")

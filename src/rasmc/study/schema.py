@@ -52,14 +52,27 @@ draw of each) and the samples combine as a product with the grid and the control
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import Annotated, Any
 
-from pydantic import ConfigDict, field_validator, model_validator
+from pydantic import field_validator, model_validator
 
-from rasmc._tables import Table, check, close_match, read_toml, shipped_file
+from rasmc._tables import (
+    _L,
+    _P,
+    Finite,
+    Int0,
+    Int1,
+    Pos,
+    Table,
+    check,
+    choice,
+    close_match,
+    read_toml,
+    rule,
+    shipped_file,
+)
 from rasmc.exceptions import StudyError
 
 __all__ = [
@@ -95,28 +108,22 @@ _SAMPLE_KEYS = ("low", "high", "mean", "std")
 _KIND = ("a shipped study", "shipped studies", "study")
 
 
-class _Table(Table):
-    """A closed, read-only table of a study file (not strict: ``1`` is a float)."""
-
-    model_config = ConfigDict(strict=False)
-
-
-class AxisSpec(_Table):
+class AxisSpec(Table):
     """One axis: a scenario key path and a list of values or a distribution."""
 
     key: str
     name: str | None = None
-    op: Literal["set", "scale"] = "set"
+    op: choice("set", "scale") = "set"
     group: str | None = None
     values: list[Any] | None = None
-    distribution: str | None = None
-    low: float | None = None
-    high: float | None = None
-    mean: float | None = None
-    std: float | None = None
-    size: int | None = None
-    count: int | None = None
-    seed: int | None = None
+    distribution: choice(*DISTRIBUTIONS) | None = None
+    low: Finite | None = None
+    high: Finite | None = None
+    mean: Finite | None = None
+    std: Finite | None = None
+    size: Int1 | None = None
+    count: Int1 | None = None
+    seed: Int0 | None = None
 
     @field_validator("key")
     @classmethod
@@ -146,22 +153,12 @@ class AxisSpec(_Table):
                     "belong to a distribution"
                 )
             return self
-        if d not in DISTRIBUTIONS:
-            hint = close_match(d, DISTRIBUTIONS)
-            raise ValueError(
-                f"axis {self.key!r}: distribution must be one of {', '.join(DISTRIBUTIONS)}"
-                f"{hint}, got {d!r}"
-            )
         for k in ("count", "seed"):
             if getattr(self, k) is None:
                 raise ValueError(
                     f"axis {self.key!r}: a {d} distribution needs {k} (count = number of "
                     "samples, seed = an integer, so that the study is reproducible)"
                 )
-        if self.count < 1:
-            raise ValueError(f"axis {self.key!r}: count must be ≥ 1, got {self.count}")
-        if self.size is not None and self.size < 1:
-            raise ValueError(f"axis {self.key!r}: size must be ≥ 1, got {self.size}")
         need = DISTRIBUTIONS[d]
         missing = [k for k in need if getattr(self, k) is None]
         if missing:
@@ -176,10 +173,6 @@ class AxisSpec(_Table):
             )
         if d == "choice" and not self.values:
             raise ValueError(f"axis {self.key!r}: choice needs a non-empty values list")
-        for k in ("low", "high", "mean", "std"):
-            x = getattr(self, k)
-            if x is not None and not math.isfinite(x):
-                raise ValueError(f"axis {self.key!r}: {k} must be finite, got {x}")
         if d in ("uniform", "log_uniform") and not self.low < self.high:
             raise ValueError(
                 f"axis {self.key!r}: needs low < high, got low = {self.low}, high = {self.high}"
@@ -201,51 +194,40 @@ class AxisSpec(_Table):
         return self.distribution is not None
 
 
-class ControllerSpec(_Table):
+class ControllerSpec(Table):
     """A named controller variant: a kind and its options."""
 
-    kind: str
+    kind: choice(*CONTROLLER_KINDS)
     kp: float | list[float] | None = None
     kd: float | list[float] | None = None
     set: dict[str, Any] = {}
 
-    @field_validator("kind")
-    @classmethod
-    def _kind(cls, v: str) -> str:
-        if v not in CONTROLLER_KINDS:
-            hint = close_match(v, CONTROLLER_KINDS)
-            raise ValueError(f"must be one of {', '.join(CONTROLLER_KINDS)}{hint}, got {v!r}")
-        return v
 
-
-class MatchSpec(_Table):
+class MatchSpec(Table):
     """Targets for "which setting comes closest": ``axis`` value → figures per joint."""
 
     axis: str
     metric: str = "tail_max_abs_error"
-    targets: dict[str, list[float]]
+    targets: dict[str, Annotated[list[_P], _L, rule("a list of positive numbers")]]
 
     @field_validator("targets")
     @classmethod
     def _targets(cls, v: dict[str, list[float]]) -> dict[str, list[float]]:
         if not v:
             raise ValueError("needs at least one target: axis value = [figures per joint]")
-        for k, figures in v.items():
-            if not figures or not all(math.isfinite(x) and x > 0 for x in figures):
-                raise ValueError(f"target {k!r} must be a list of positive numbers, got {figures}")
         return v
 
 
-class StudyHeader(_Table):
+class StudyHeader(Table):
     """The ``[study]`` table."""
 
     name: str = "study"
     description: str = ""
     scenario: str
-    seed: int = 0
-    combine: Literal["product", "zip"] = "product"
+    seed: Int0 = 0
+    combine: choice("product", "zip") = "product"
     controllers: list[str] | None = None
-    tolerance: float | None = None
+    tolerance: Pos | None = None
     dask: str | None = None
     set: dict[str, Any] = {}
 
@@ -258,13 +240,6 @@ class StudyHeader(_Table):
             raise ValueError(f"names a controller twice: {v}")
         return v
 
-    @field_validator("tolerance")
-    @classmethod
-    def _tolerance(cls, v: float | None) -> float | None:
-        if v is not None and not (math.isfinite(v) and v > 0):
-            raise ValueError(f"must be a positive number [rad], got {v}")
-        return v
-
     @field_validator("dask")
     @classmethod
     def _dask(cls, v: str | None) -> str | None:
@@ -273,7 +248,7 @@ class StudyHeader(_Table):
         return v
 
 
-class StudySpec(_Table):
+class StudySpec(Table):
     """A whole study file (see the module documentation)."""
 
     study: StudyHeader
