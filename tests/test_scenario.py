@@ -125,7 +125,21 @@ def test_scenario_is_frozen_and_read_only():
         sc.name = "x"
     with pytest.raises(TypeError):
         sc.controller["c"] = 1.0
+    with pytest.raises(AttributeError):
+        sc.controller.c = 1.0
     assert isinstance(hash(sc), int)
+
+
+def test_tables_read_as_mappings_and_the_scenario_pickles():
+    import pickle
+
+    sc = load_scenario("paper_example2")
+    assert sc.controller["phi"] == sc.controller.phi == 0.5
+    assert dict(sc.simulation)["q0_deg"] == (60.0, -60.0)  # lists read as tuples
+    assert "precision" not in sc.controller and sc.controller.get("precision", 1) == 1
+    assert sc.plant["disturbance"][0]["type"] == "sinusoidal"
+    again = pickle.loads(pickle.dumps(sc))  # study workers receive scenarios
+    assert again == sc and again.source == "paper_example2" and again.base_dir == sc.base_dir
 
 
 def test_defaults_are_filled_in():

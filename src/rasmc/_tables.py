@@ -181,6 +181,10 @@ class Table(BaseModel):
         fields = self.__class__.model_fields
         return iter([k for k, f in fields.items() if not f.exclude and k in self])
 
+    def keys(self) -> list[str]:
+        """The keys that have a value (``dict(table)`` works as for a mapping)."""
+        return list(self)
+
     def to_dict(self) -> dict:
         """The given keys as plain, JSON-serialisable dictionaries and lists."""
         return thaw(self)

@@ -124,9 +124,9 @@ def _kinds(key: str, table: str, **kinds: dict[str, Any]) -> Any:
             else (v, ...)
             for k, v in fields.items()
         }
-        models.append(
-            create_model(f"{table}_{kind}", __base__=Table, **{key: (Literal[kind], ...)}, **spec)
-        )
+        name = f"{table}_{kind}"
+        model = create_model(name, __base__=Table, **{key: (Literal[kind], ...)}, **spec)
+        models.append(globals().setdefault(name, model))  # a module attribute: picklable
     return _union(key, "", *models)
 
 
