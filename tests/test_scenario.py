@@ -188,6 +188,35 @@ def test_extends_cycle_is_refused(tmp_path):
         load_scenario(tmp_path / "a.toml")
 
 
+def test_a_key_replaces_the_one_it_excludes(tmp_path):
+    # A child file or an override gives q0 (rad) over a parent's q0_deg, or a URDF path
+    # over a parent's robot name: the parent's alternative goes.
+    sc = load_scenario("paper_example1", overrides={"simulation.q0": [0.5, -0.5]})
+    assert sc.simulation["q0"] == (0.5, -0.5) and "q0_deg" not in sc.simulation
+    nested = load_scenario("paper_example1", overrides={"simulation": {"q0": [0.5, -0.5]}})
+    assert nested == sc
+    np.testing.assert_array_equal(sc.build().simulate_kwargs["q0"], [0.5, -0.5])
+    shutil.copy(robot_path("two_link"), tmp_path / "arm.urdf")
+    (tmp_path / "own.toml").write_text('extends = "paper_example1"\n[robot]\npath = "arm.urdf"\n')
+    own = load_scenario(tmp_path / "own.toml")
+    assert "name" not in own.robot and own.build().robot.nv == 2
+    back = own.with_overrides({"robot.name": "two_link"})
+    assert "path" not in back.robot
+    with pytest.raises(ScenarioError, match=r"^robot: give exactly one"):  # in one table: refused
+        load_scenario(with_("robot", {"name": "two_link", "path": "arm.urdf"}))
+
+
+def test_a_number_is_every_joint_in_a_reference():
+    q = load_scenario(with_("reference.q", 0.3)).build().reference
+    np.testing.assert_array_equal(q.q, [0.3, 0.3])
+    quintic = {"kind": "quintic", "q0": 0.0, "q1": 0.5, "t0": 0.0, "t1": 1.0}
+    ref = load_scenario(with_("reference", quintic)).build().reference
+    np.testing.assert_allclose(ref.sample(1.0).q, [0.5, 0.5])
+    sine = {"kind": "sinusoid", "offset": 0.1, "amplitude": 0.2, "frequency_hz": 0.5}
+    ref = load_scenario(with_("reference", sine)).build().reference
+    np.testing.assert_allclose(ref.sample(0.5).q, 0.1 + 0.2 * np.sin(np.pi * 0.5))  # t = 1/(4f)
+
+
 def test_changing_the_controller_type_replaces_the_table():
     sc = load_scenario({"extends": "paper_example1", "controller": {"type": "computed_torque"}})
     assert set(sc.controller) == {"type", "kp", "kd", "include_friction", "model", "theta_hat_E0"}
@@ -264,8 +293,13 @@ LOAD_ERRORS = [
     ),
     (
         with_("reference.q", ["a", 0.0]),
-        "reference.q: must be a number or a list (of lists) of numbers",
+        "reference.q: must be a number or a list of numbers",
         "got ['a', 0.0]",
+    ),
+    (
+        with_("reference", {"kind": "minimum_jerk", "waypoints": [0.0, ["a"]], "times": [0, 1]}),
+        "reference.waypoints: must be a number or a list (of lists) of numbers",
+        "got [0.0, ['a']]",
     ),
     (
         with_("plant.disturbance", [{"type": "sinusoidal", "amplitude": 1, "omega": 1}, {}]),
@@ -357,7 +391,26 @@ BUILD_ERRORS = [
     (with_("robot.name", "robbie"), "robot.name: no robot named 'robbie'", "ur5"),
     (with_("robot.locked_joints", ["elbow"]), "robot.locked_joints:", "'joint1'"),
     (with_("robot", {"path": "no/such.urdf"}), "robot.path: URDF file not found", ""),
-    (with_("reference.q", [0.0, 0.0, 0.0]), "reference: has 3 joint coordinate(s)", "nv = 2"),
+    (
+        with_("reference.q", [0.0, 0.0, 0.0]),
+        "reference.q: must be a number or a list of 2 numbers",
+        "got [0.0, 0.0, 0.0]",
+    ),
+    (
+        with_(
+            "reference", {"kind": "minimum_jerk", "waypoints": [0.0, [1, 2, 3]], "times": [0, 1]}
+        ),
+        "reference.waypoints: a position must be a scalar or have shape (2,)",
+        "got (3,)",
+    ),
+    (
+        with_(
+            "partition",
+            {"helper": "estimate_links", "links": ["link2"], "extra_estimated": ["joint1.viscus"]},
+        ),
+        "partition.extra_estimated: Unknown parameter name 'joint1.viscus'",
+        "'joint1.viscous'",
+    ),
     (with_("simulation.q0_deg", [1.0]), "simulation.q0_deg: must be a list of 2 numbers", ""),
     (with_("simulation.v0", [0.0] * 3), "simulation.v0: must be a list of 2 numbers", ""),
     (

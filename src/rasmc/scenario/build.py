@@ -168,16 +168,17 @@ def _reference(r: Any, robot):
 
     d = r.model_dump(exclude_none=True)
     kind, posture = d.pop("kind"), d.pop("posture", None)
-    if posture is not None:  # q, q0/q1 or the waypoints are offsets from this posture
+    base = 0.0  # with a posture, q, q0, q1 and the waypoints are offsets from it
+    if posture is not None:
         base = robot.mid_range() if posture == "mid_range" else robot.reference_coordinates
         d = {"q": 0.0} | d if kind == "constant" else d
-        for key in {"q", "q0", "q1", "waypoints"} & set(d):
-            rows = d[key] if key == "waypoints" else [d[key]]
-            with _at(f"reference.{key}"):
-                rows = [(base + as_vector(x, robot.nv, "an offset")).tolist() for x in rows]
-            d[key] = rows if key == "waypoints" else rows[0]
     if kind == "constant" and "q" not in d:
         d["q"] = robot.coordinates(robot.q_reference).tolist()
+    for key in {"q", "q0", "q1", "offset", "waypoints"} & set(d):  # a number: every joint
+        rows = d[key] if key == "waypoints" else [d[key]]
+        with _at(f"reference.{key}"):
+            rows = [(base + as_vector(x, robot.nv, "a position")).tolist() for x in rows]
+        d[key] = rows if key == "waypoints" else rows[0]
     with _at("reference"):
         ref = (
             FourierSeries.exciting(robot, **d)
@@ -209,9 +210,15 @@ def _partition(m: schema.ScenarioModel, robot, payload):
         helper = partitions.estimate_links if "links" in d else partitions.default_partition
         try:
             return helper(robot, **d)
-        except RasmcError as exc:
-            key = "partition.links" if "link" in str(exc).lower() else "partition"
-            raise ScenarioError(key, str(exc)) from None
+        except RasmcError as exc:  # at the key that holds the name the message quotes
+            named = [
+                k
+                for k in ("extra_estimated", "links")
+                for x in d.get(k, ())
+                if f"'{x}'" in str(exc)
+            ]
+            key = named[0] if named else "links" if "link" in str(exc).lower() else ""
+            raise ScenarioError(f"partition.{key}".rstrip("."), str(exc)) from None
     reg, kind = Regressor(robot), p.parameterization
     with _at("partition.parameterization"):
         if kind == "paper_two_link":

@@ -37,20 +37,30 @@ def _read(path: Path) -> dict:
     return read_toml(path, "scenario", ScenarioError, hint)
 
 
-def _merge(base: Mapping, top: Mapping) -> dict:
-    """``top`` over ``base``: tables merge key by key, everything else is replaced.
+#: Keys that exclude each other in a table: giving one (in a child file, or with an
+#: override) removes the other that the parent gave.
+_EXCLUSIVE = {"robot": {"name", "path"}, "simulation": {"q0", "q0_deg"}}
 
+
+def _merge(base: Mapping, top: Mapping, where: str = "") -> dict:
+    """``top`` over ``base`` (the table at ``where``): tables merge key by key.
+
+    Everything else is replaced, and a key of :data:`_EXCLUSIVE` removes its alternative.
     A table whose ``type``, ``kind`` or ``helper`` changes (e.g. ``[controller] type``) is
     replaced as a whole: the keys of the old one would not fit the new one.
     """
     out = copy.deepcopy(dict(base))
+    for key in _EXCLUSIVE.get(where, set()) & set(top):
+        for other in _EXCLUSIVE[where] - {key}:
+            out.pop(other, None)
     for key, value in top.items():
         old = out.get(key)
         if isinstance(value, Mapping) and isinstance(old, Mapping):
             implicit = {"type": "rasmc"}  # the value when the table does not state it
             kinds = [k for k in ("type", "kind", "helper") if k in value]
             changed = any(value[k] != old.get(k, implicit.get(k)) for k in kinds)
-            out[key] = copy.deepcopy(dict(value)) if changed else _merge(old, value)
+            inner = f"{where}.{key}".lstrip(".")
+            out[key] = copy.deepcopy(dict(value)) if changed else _merge(old, value, inner)
         else:
             out[key] = copy.deepcopy(value)
     return out
@@ -137,9 +147,11 @@ class Scenario(ScenarioModel):
                 if not isinstance(node, dict):
                     where = ".".join(tables[: depth + 1])
                     raise ScenarioError(where, f"must be a table to set {dotted}, got {show(node)}")
-            old = node.get(last)
+            old, group = node.get(last), _EXCLUSIVE.get(".".join(tables), set())
             mergeable = isinstance(value, Mapping) and isinstance(old, Mapping) and not tables
-            node[last] = _merge(old, value) if mergeable else value
+            node[last] = _merge(old, value, last) if mergeable else value
+            for other in group - {last} if last in group else ():
+                node.pop(other, None)  # q0 given replaces q0_deg, path replaces name
         return Scenario._checked(data, self.base_dir, self.source)
 
     @property

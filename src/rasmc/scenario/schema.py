@@ -222,16 +222,17 @@ Reference = _kinds(  # the keys of rasmc.trajectories (exciting: FourierSeries.e
     "kind",
     "reference",
     constant={
-        "q": (Tree, Field(None, description="default: the robot's reference posture")),
+        "q": (Vec, Field(None, description="default: the robot's reference posture")),
         "posture": _POSTURE,
     },
-    quintic={**dict.fromkeys(("q0", "q1", "t0", "t1"), Tree), "posture": _POSTURE},
+    quintic={"q0": Vec, "q1": Vec, "t0": NonNeg, "t1": Pos, "posture": _POSTURE},
     minimum_jerk={**dict.fromkeys(("waypoints", "times"), Tree), "posture": _POSTURE},
     sinusoid={
-        **dict.fromkeys(("offset", "amplitude", "frequency_hz"), Tree),
-        "phase": (Tree, None),
+        **dict.fromkeys(("offset", "amplitude"), Vec),
+        "frequency_hz": (PosVec, Field(description="[Hz]")),
+        "phase": (Vec, None),
     },
-    fourier_series=dict.fromkeys(("offset", "a", "b", "base_frequency_hz"), Tree),
+    fourier_series={"offset": Vec, "a": Tree, "b": Tree, "base_frequency_hz": Pos},
     exciting={
         **dict.fromkeys(
             ("lower", "upper", "velocity", "acceleration", "base_frequency_hz", "margin", "center"),
