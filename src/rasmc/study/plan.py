@@ -29,6 +29,11 @@ from typing import Any
 import numpy as np
 
 from rasmc.exceptions import ScenarioError, StudyError
+
+try:
+    import tomllib
+except ImportError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 from rasmc.study.schema import CONTROLLER_KINDS, AxisSpec, StudySpec, load_study
 
 __all__ = ["RunSpec", "StudyPlan", "apply_key", "parse_key", "plan_study", "resolve_scenario"]
@@ -145,6 +150,9 @@ class RunSpec:
         controller_options: ``kp``, ``kd`` and ``set`` of a named variant.
         scenario: The base scenario (preset name or absolute path).
         scenario_set: The study's ``[study.set]`` overrides.
+        base_toml: The base scenario with ``[study.set]`` applied, as planned (the
+            plan's ``scenario_toml``): the run uses this text, not the file as it is now.
+        base_dir: The folder of the base scenario's relative robot path.
     """
 
     index: int
@@ -156,6 +164,8 @@ class RunSpec:
     controller_options: Mapping[str, Any]
     scenario: str
     scenario_set: Mapping[str, Any] = field(default_factory=dict)
+    base_toml: str = field(default="", repr=False)
+    base_dir: str = field(default="", repr=False)
 
     def key(self) -> dict:
         """What identifies the run (its fingerprint's input)."""
@@ -282,6 +292,26 @@ def _base_scenario(source: str, overrides: Mapping[str, Any]):
     return base
 
 
+def planned_base(run: RunSpec):
+    """The run's base scenario: the plan's text if it has one, else read from its source.
+
+    The text is what the plan's fingerprint covers, so a scenario file edited after the
+    plan was made (or between two studies in one process) does not change the run.
+    """
+    if not run.base_toml:
+        return _base_scenario(run.scenario, run.scenario_set)
+    from rasmc.scenario import load_scenario
+
+    data = tomllib.loads(run.base_toml)
+    robot = data.get("robot", {})
+    if "path" in robot and not Path(robot["path"]).is_absolute():
+        robot["path"] = str(Path(run.base_dir or ".") / robot["path"])
+    try:
+        return load_scenario(data)
+    except ScenarioError as exc:
+        raise StudyError("study.scenario", str(exc)) from None
+
+
 def _controller_section(base_ctrl: dict, kind: str, options: Mapping[str, Any]) -> dict:
     """The scenario's ``[controller]`` for a controller kind (the rest is built later)."""
     c = copy.deepcopy(base_ctrl)
@@ -331,7 +361,7 @@ def resolve_scenario(run: RunSpec, base=None):
         ScenarioError: a value is refused by the scenario's schema.
     """
     if base is None:
-        base = _base_scenario(run.scenario, run.scenario_set)
+        base = planned_base(run)
     data = base.to_dict()
     touched = {"plant", "controller"}
     for key, op, value in run.assignments:
@@ -411,6 +441,7 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
         [[(a, a.values[j]) for a in group] for j in range(len(group[0].values))] for group in groups
     ]
     order = {a.column: i for i, a in enumerate(study.axis)}
+    base_toml, base_dir = base.to_toml(), str(Path(base.base_dir).resolve())
     runs: list[RunSpec] = []
     index = 0
     for combo in itertools.product(*group_points):
@@ -435,8 +466,10 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
                         controller_options=options,
                         scenario=source,
                         scenario_set=dict(study.study.set),
+                        base_toml=base_toml,
+                        base_dir=base_dir,
                     )
                 )
                 index += 1
     columns = tuple(a.column for a in study.axis) + (("sample",) if sampled else ())
-    return StudyPlan(study, tuple(runs), columns, base.to_toml())
+    return StudyPlan(study, tuple(runs), columns, base_toml)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from rasmc.exceptions import DivergenceError, SimulationInterrupted, StudyError
-from rasmc.study.plan import RunSpec, StudyPlan, _base_scenario, plan_study, resolve_scenario
+from rasmc.study.plan import RunSpec, StudyPlan, plan_study, planned_base, resolve_scenario
 
 __all__ = ["StudyOutcome", "StudyProgress", "read_table", "run_one", "run_study"]
 
@@ -55,14 +55,22 @@ METRIC_COLUMNS = (
     "wall_time_s",
 )
 
-_BASES: dict[tuple, Any] = {}  # a worker's cache of base scenarios
+#: A process's cache of base scenarios, keyed on the planned text itself (never on the
+#: file's name): a study planned on an edited file gets a new entry, not the old scenario.
+_BASES: dict[tuple[str, str], Any] = {}
+_BASES_MAX = 4
 
 
 def _cached_base(run: RunSpec):
-    key = (run.scenario, json.dumps(run.scenario_set, sort_keys=True, default=str))
-    if key not in _BASES:
-        _BASES[key] = _base_scenario(run.scenario, run.scenario_set)
-    return _BASES[key]
+    if not run.base_toml:  # a hand-made run without the plan's text: read it now
+        return planned_base(run)
+    key = (run.base_dir, run.base_toml)
+    base = _BASES.get(key)
+    if base is None:
+        if len(_BASES) >= _BASES_MAX:
+            _BASES.clear()
+        base = _BASES[key] = planned_base(run)
+    return base
 
 
 def _gain_scale(objects) -> np.ndarray:
