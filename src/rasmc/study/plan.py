@@ -36,7 +36,15 @@ except ImportError:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 from rasmc.study.schema import CONTROLLER_KINDS, AxisSpec, StudySpec, load_study
 
-__all__ = ["RunSpec", "StudyPlan", "apply_key", "parse_key", "plan_study", "resolve_scenario"]
+__all__ = [
+    "RunSpec",
+    "StudyPlan",
+    "apply_key",
+    "column_kind",
+    "parse_key",
+    "plan_study",
+    "resolve_scenario",
+]
 
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_\-]*)((?:\[\d+\])*)")
 
@@ -153,6 +161,7 @@ class RunSpec:
         base_toml: The base scenario with ``[study.set]`` applied, as planned (the
             plan's ``scenario_toml``): the run uses this text, not the file as it is now.
         base_dir: The folder of the base scenario's relative robot path.
+        json_columns: The axis columns whose cells are JSON text (see :meth:`cells`).
     """
 
     index: int
@@ -166,6 +175,19 @@ class RunSpec:
     scenario_set: Mapping[str, Any] = field(default_factory=dict)
     base_toml: str = field(default="", repr=False)
     base_dir: str = field(default="", repr=False)
+    json_columns: tuple[str, ...] = field(default=(), repr=False)
+
+    def cells(self) -> dict:
+        """The axis values as table cells.
+
+        A column has one type over the whole study, decided from all its values by the
+        plan (:func:`column_kind`): numbers, booleans or text stay as they are when every
+        value of the axis is one, else every cell of the column is the value's JSON text.
+        """
+        return {
+            k: json.dumps(v) if k in self.json_columns or _kind(v) == "json" else v
+            for k, v in self.values.items()
+        }
 
     def key(self) -> dict:
         """What identifies the run (its fingerprint's input)."""
@@ -230,6 +252,27 @@ def _jsonable(x: Any) -> Any:
     if isinstance(x, np.generic):
         return x.item()
     return x
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, (int, float)):
+        return "number"
+    if isinstance(value, str):
+        return "text"
+    return "json"
+
+
+def column_kind(values) -> str:
+    """How a column of these values is written: ``number``, ``bool``, ``text`` or ``json``.
+
+    Only a column whose values are all numbers (or all booleans, or all text) keeps them
+    as they are; one holding lists, or values of different kinds, is JSON text, so that the
+    table (and every part file of it) has a single type per column.
+    """
+    kinds = {_kind(v) for v in values}
+    return kinds.pop() if len(kinds) == 1 else "json"
 
 
 def _samples(axis: AxisSpec) -> list[Any]:
@@ -442,6 +485,8 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
     ]
     order = {a.column: i for i, a in enumerate(study.axis)}
     base_toml, base_dir = base.to_toml(), str(Path(base.base_dir).resolve())
+    every = {a.column: draws[a.column] if a.sampled else list(a.values) for a in study.axis}
+    json_columns = tuple(c for c, v in every.items() if column_kind(v) == "json")
     runs: list[RunSpec] = []
     index = 0
     for combo in itertools.product(*group_points):
@@ -468,6 +513,7 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
                         scenario_set=dict(study.study.set),
                         base_toml=base_toml,
                         base_dir=base_dir,
+                        json_columns=json_columns,
                     )
                 )
                 index += 1

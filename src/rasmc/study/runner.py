@@ -149,15 +149,6 @@ def _metrics(scenario, result, controller) -> dict:
     return row
 
 
-def _cell(value: Any) -> Any:
-    """An axis value as a table cell: numbers, booleans and text as they are, else JSON."""
-    if isinstance(value, bool) or value is None:
-        return value
-    if isinstance(value, (int, float, str)):
-        return value
-    return json.dumps(value)
-
-
 def run_one(run: RunSpec, save_to: str | None = None) -> dict:
     """Do one run and return its row (never raises, except on an interruption).
 
@@ -168,7 +159,7 @@ def run_one(run: RunSpec, save_to: str | None = None) -> dict:
     """
     t0 = time.perf_counter()
     row: dict[str, Any] = {"run": run.index, "seed": run.seed, "controller": run.controller}
-    row.update({k: _cell(v) for k, v in run.values.items()})
+    row.update(run.cells())
     row.update({k: math.nan for k in METRIC_COLUMNS})
     try:
         scenario = resolve_scenario(run, _cached_base(run))
@@ -269,12 +260,19 @@ def read_table(path: str | os.PathLike):
         raise StudyError("", f"{str(p)!r} is not a study table: {exc}") from None
 
 
-def _consolidate(out: Path, csv: bool) -> Any:
+def _consolidate(out: Path, csv: bool, plan: StudyPlan) -> Any:
     import pandas as pd
 
     if not _done(out):
         return pd.DataFrame()
     table = read_table(out)
+    # The axis columns again from the plan: parts written by an older version (a number in
+    # one part, a list's JSON text in another) then agree too.
+    by_run = {r.index: r for r in plan.runs}
+    cells = [by_run[int(i)].cells() if int(i) in by_run else {} for i in table["run"]]
+    for col in plan.columns:
+        if col in table:
+            table[col] = [c.get(col, v) for c, v in zip(cells, table[col], strict=True)]
     first = ["run", "seed", "controller", "status", "error"]
     cols = [c for c in first if c in table] + [c for c in table if c not in first]
     table = table[cols]
@@ -485,6 +483,6 @@ def run_study(
     finally:
         if bar is not None:
             bar.close()
-        table = _consolidate(out, csv)
+        table = _consolidate(out, csv, plan)
     failed = int((table["status"] != "ok").sum()) if len(table) else 0
     return StudyOutcome(plan, out, table, executed, failed)
