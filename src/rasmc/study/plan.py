@@ -471,11 +471,19 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
         except StudyError as exc:
             raise StudyError("study.controllers", f"{name!r}: {exc}") from None
         for key, value in options.get("set", {}).items():
+            # As a run does it: the kind's [controller] first, then the variant's keys.
             data = base.to_dict()
+            data["controller"] = _controller_section(data["controller"], kind, options)
             try:
                 apply_key(data, key, value)
             except StudyError as exc:
                 raise StudyError(f"controllers.{name}.set", str(exc)) from None
+            sections = {"controller", parse_key(key)[0]}
+            try:
+                _replace_section(base, {k: data[k] for k in sections})
+            except ScenarioError as exc:
+                if "unknown key" in str(exc) or "is required" in str(exc):
+                    raise StudyError(f"controllers.{name}.set", str(exc)) from None
     groups = list(study.groups().values())
     sampled = [a for a in study.axis if a.sampled]
     draws = {a.column: _samples(a) for a in sampled}
