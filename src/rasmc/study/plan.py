@@ -295,7 +295,8 @@ def _samples(axis: AxisSpec) -> list[Any]:
     return [_jsonable(v.tolist() if np.ndim(v) else float(v)) for v in x]
 
 
-def _scenario_source(study: StudySpec) -> str:
+def scenario_source(study: StudySpec) -> str:
+    """The study's base scenario: a preset's name, or the file's absolute path."""
     from rasmc.scenario import list_presets
 
     s = study.study.scenario
@@ -447,7 +448,7 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
             key path.
     """
     study = load_study(study)
-    source = _scenario_source(study)
+    source = scenario_source(study)
     base = _base_scenario(source, study.study.set)
     controllers = study.study.controllers or ["scenario"]
     # Check each axis' key path on the base scenario with its first value.

@@ -37,7 +37,14 @@ from typing import Any
 import numpy as np
 
 from rasmc.exceptions import DivergenceError, SimulationInterrupted, StudyError
-from rasmc.study.plan import RunSpec, StudyPlan, plan_study, planned_base, resolve_scenario
+from rasmc.study.plan import (
+    RunSpec,
+    StudyPlan,
+    plan_study,
+    planned_base,
+    resolve_scenario,
+    scenario_source,
+)
 
 __all__ = ["StudyOutcome", "StudyProgress", "read_table", "run_one", "run_study"]
 
@@ -260,6 +267,23 @@ def read_table(path: str | os.PathLike):
         raise StudyError("", f"{str(p)!r} is not a study table: {exc}") from None
 
 
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _study_toml(plan: StudyPlan) -> str:
+    """The study as run: every default written out, the base scenario's path absolute."""
+    from rasmc._tables import dump_toml
+
+    data = plan.study.to_dict()
+    data.pop("base_dir", None)
+    data["study"]["scenario"] = scenario_source(plan.study)
+    header = f"# rasmc study {plan.study.study.name!r} (resolved: every default written out)\n"
+    return header + dump_toml(data)
+
+
 def _consolidate(out: Path, csv: bool, plan: StudyPlan) -> Any:
     import pandas as pd
 
@@ -415,8 +439,10 @@ def run_study(
 
     Args:
         study: A :class:`~rasmc.study.StudySpec`, a study file or a shipped study's name.
-        out: Output folder: ``study.json``, ``study.toml`` (the plan), ``parts/``,
+        out: Output folder: ``study.json`` (the fingerprint and what the report reads),
+            ``study.toml`` (the study as run, every default written out), ``parts/``,
             ``table.parquet`` (and ``table.csv``), ``runs/run_NNNNNN/`` with ``results``.
+            Both files are written again on each (resumed) run.
         workers: Local processes (default: every core). Ignored with a scheduler.
         scheduler: A Dask scheduler address (``tcp://HOST:PORT``) or a
             ``dask.distributed.Client``; default: the study file's ``dask``, else local.
@@ -430,14 +456,18 @@ def run_study(
         The :class:`StudyOutcome`.
 
     Raises:
-        StudyError: the study is invalid (before any run), or ``out`` holds another
-            study's runs.
+        StudyError: the study is invalid, ``workers < 1``, or ``out`` holds another
+            study's runs (all before anything is written).
         KeyboardInterrupt: on Ctrl-C, after the finished runs are consolidated.
     """
     plan = plan_study(study)
+    if scheduler is None:
+        scheduler = plan.study.study.dask
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if workers < 1:  # refused before anything is written
+        raise StudyError("workers", f"must be ≥ 1, got {workers}")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "parts").mkdir(exist_ok=True)
     manifest = plan.manifest()
     mpath = out / "study.json"
     if mpath.exists():
@@ -452,20 +482,16 @@ def run_study(
                 f"fingerprint {old.get('fingerprint')}; this one is "
                 f"{manifest['fingerprint']}): use another --out, or delete the folder",
             )
-    else:
-        tmp = mpath.with_suffix(".tmp")
-        tmp.write_text(json.dumps(manifest, indent=2) + "\n")
-        os.replace(tmp, mpath)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "parts").mkdir(exist_ok=True)
+    # Written on every (resumed) run: the name, description, tolerance and match are not in
+    # the fingerprint (they do not change a row), and the report reads them from here.
+    _write_text(mpath, json.dumps(manifest, indent=2) + "\n")
+    _write_text(out / "study.toml", _study_toml(plan))
     done = _done(out)
     todo = [r for r in plan.runs if r.index not in done]
     if limit is not None:
         todo = todo[: max(int(limit), 0)]
-    if scheduler is None:
-        scheduler = plan.study.study.dask
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if workers < 1:
-        raise StudyError("workers", f"must be ≥ 1, got {workers}")
 
     def save(run: RunSpec) -> str | None:
         return str(out / "runs" / f"run_{run.index:06d}") if results else None
