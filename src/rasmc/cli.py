@@ -585,6 +585,11 @@ def _cmd_viz(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _study_parts(out: Path) -> int:
+    """How many runs a study's output folder holds (its part files)."""
+    return len(list((out / "parts").glob("run_*.parquet")))
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     """``rasmc study FILE --out DIR`` runs (or resumes); ``rasmc study report TABLE`` draws."""
     from rasmc.study import load_study, plan_study, run_study, write_report
@@ -600,7 +605,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
         _error(f"rasmc: error: unexpected argument {args.table!r} (did you mean 'study report'?)")
         return EXIT_USAGE
     study = load_study(args.file)
-    plan_study(study)  # refuse a bad study (key paths, controllers) before saying anything
+    plan = plan_study(study)  # refuse a bad study (key paths, controllers) before saying anything
     from rasmc.results import safe_folder_name
 
     out = Path(args.out) if args.out else Path("out") / safe_folder_name(study.study.name)
@@ -616,10 +621,10 @@ def _cmd_study(args: argparse.Namespace) -> int:
             results=args.results,
             progress=bool(wanted and not args.quiet),
         )
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SimulationInterrupted):  # the latter: Ctrl-C in this process
         _error(
-            f"rasmc: interrupted; finished runs are kept in {str(out)!r}: run the same "
-            "command again to do the missing ones"
+            f"rasmc: interrupted; {_study_parts(out)} of {len(plan.runs)} runs are kept in "
+            f"{str(out)!r}: run the same command again to do the missing ones"
         )
         return EXIT_INTERRUPTED
     table = outcome.table
