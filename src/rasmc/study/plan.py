@@ -29,9 +29,22 @@ from typing import Any
 import numpy as np
 
 from rasmc.exceptions import ScenarioError, StudyError
+
+try:
+    import tomllib
+except ImportError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 from rasmc.study.schema import CONTROLLER_KINDS, AxisSpec, StudySpec, load_study
 
-__all__ = ["RunSpec", "StudyPlan", "apply_key", "parse_key", "plan_study", "resolve_scenario"]
+__all__ = [
+    "RunSpec",
+    "StudyPlan",
+    "apply_key",
+    "column_kind",
+    "parse_key",
+    "plan_study",
+    "resolve_scenario",
+]
 
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_\-]*)((?:\[\d+\])*)")
 
@@ -145,6 +158,10 @@ class RunSpec:
         controller_options: ``kp``, ``kd`` and ``set`` of a named variant.
         scenario: The base scenario (preset name or absolute path).
         scenario_set: The study's ``[study.set]`` overrides.
+        base_toml: The base scenario with ``[study.set]`` applied, as planned (the
+            plan's ``scenario_toml``): the run uses this text, not the file as it is now.
+        base_dir: The folder of the base scenario's relative robot path.
+        json_columns: The axis columns whose cells are JSON text (see :meth:`cells`).
     """
 
     index: int
@@ -156,6 +173,21 @@ class RunSpec:
     controller_options: Mapping[str, Any]
     scenario: str
     scenario_set: Mapping[str, Any] = field(default_factory=dict)
+    base_toml: str = field(default="", repr=False)
+    base_dir: str = field(default="", repr=False)
+    json_columns: tuple[str, ...] = field(default=(), repr=False)
+
+    def cells(self) -> dict:
+        """The axis values as table cells.
+
+        A column has one type over the whole study, decided from all its values by the
+        plan (:func:`column_kind`): numbers, booleans or text stay as they are when every
+        value of the axis is one, else every cell of the column is the value's JSON text.
+        """
+        return {
+            k: json.dumps(v) if k in self.json_columns or _kind(v) == "json" else v
+            for k, v in self.values.items()
+        }
 
     def key(self) -> dict:
         """What identifies the run (its fingerprint's input)."""
@@ -222,6 +254,27 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, (int, float)):
+        return "number"
+    if isinstance(value, str):
+        return "text"
+    return "json"
+
+
+def column_kind(values) -> str:
+    """How a column of these values is written: ``number``, ``bool``, ``text`` or ``json``.
+
+    Only a column whose values are all numbers (or all booleans, or all text) keeps them
+    as they are; one holding lists, or values of different kinds, is JSON text, so that the
+    table (and every part file of it) has a single type per column.
+    """
+    kinds = {_kind(v) for v in values}
+    return kinds.pop() if len(kinds) == 1 else "json"
+
+
 def _samples(axis: AxisSpec) -> list[Any]:
     """The axis' ``count`` draws, from its own seed (the same on every machine)."""
     rng = np.random.default_rng(axis.seed)
@@ -242,7 +295,8 @@ def _samples(axis: AxisSpec) -> list[Any]:
     return [_jsonable(v.tolist() if np.ndim(v) else float(v)) for v in x]
 
 
-def _scenario_source(study: StudySpec) -> str:
+def scenario_source(study: StudySpec) -> str:
+    """The study's base scenario: a preset's name, or the file's absolute path."""
     from rasmc.scenario import list_presets
 
     s = study.study.scenario
@@ -280,6 +334,26 @@ def _base_scenario(source: str, overrides: Mapping[str, Any]):
         except ScenarioError as exc:
             raise StudyError(f"study.set.{key}", str(exc)) from None
     return base
+
+
+def planned_base(run: RunSpec):
+    """The run's base scenario: the plan's text if it has one, else read from its source.
+
+    The text is what the plan's fingerprint covers, so a scenario file edited after the
+    plan was made (or between two studies in one process) does not change the run.
+    """
+    if not run.base_toml:
+        return _base_scenario(run.scenario, run.scenario_set)
+    from rasmc.scenario import load_scenario
+
+    data = tomllib.loads(run.base_toml)
+    robot = data.get("robot", {})
+    if "path" in robot and not Path(robot["path"]).is_absolute():
+        robot["path"] = str(Path(run.base_dir or ".") / robot["path"])
+    try:
+        return load_scenario(data)
+    except ScenarioError as exc:
+        raise StudyError("study.scenario", str(exc)) from None
 
 
 def _controller_section(base_ctrl: dict, kind: str, options: Mapping[str, Any]) -> dict:
@@ -331,7 +405,7 @@ def resolve_scenario(run: RunSpec, base=None):
         ScenarioError: a value is refused by the scenario's schema.
     """
     if base is None:
-        base = _base_scenario(run.scenario, run.scenario_set)
+        base = planned_base(run)
     data = base.to_dict()
     touched = {"plant", "controller"}
     for key, op, value in run.assignments:
@@ -374,7 +448,7 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
             key path.
     """
     study = load_study(study)
-    source = _scenario_source(study)
+    source = scenario_source(study)
     base = _base_scenario(source, study.study.set)
     controllers = study.study.controllers or ["scenario"]
     # Check each axis' key path on the base scenario with its first value.
@@ -398,11 +472,19 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
         except StudyError as exc:
             raise StudyError("study.controllers", f"{name!r}: {exc}") from None
         for key, value in options.get("set", {}).items():
+            # As a run does it: the kind's [controller] first, then the variant's keys.
             data = base.to_dict()
+            data["controller"] = _controller_section(data["controller"], kind, options)
             try:
                 apply_key(data, key, value)
             except StudyError as exc:
                 raise StudyError(f"controllers.{name}.set", str(exc)) from None
+            sections = {"controller", parse_key(key)[0]}
+            try:
+                _replace_section(base, {k: data[k] for k in sections})
+            except ScenarioError as exc:
+                if "unknown key" in str(exc) or "is required" in str(exc):
+                    raise StudyError(f"controllers.{name}.set", str(exc)) from None
     groups = list(study.groups().values())
     sampled = [a for a in study.axis if a.sampled]
     draws = {a.column: _samples(a) for a in sampled}
@@ -411,6 +493,9 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
         [[(a, a.values[j]) for a in group] for j in range(len(group[0].values))] for group in groups
     ]
     order = {a.column: i for i, a in enumerate(study.axis)}
+    base_toml, base_dir = base.to_toml(), str(Path(base.base_dir).resolve())
+    every = {a.column: draws[a.column] if a.sampled else list(a.values) for a in study.axis}
+    json_columns = tuple(c for c, v in every.items() if column_kind(v) == "json")
     runs: list[RunSpec] = []
     index = 0
     for combo in itertools.product(*group_points):
@@ -435,8 +520,11 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
                         controller_options=options,
                         scenario=source,
                         scenario_set=dict(study.study.set),
+                        base_toml=base_toml,
+                        base_dir=base_dir,
+                        json_columns=json_columns,
                     )
                 )
                 index += 1
     columns = tuple(a.column for a in study.axis) + (("sample",) if sampled else ())
-    return StudyPlan(study, tuple(runs), columns, base.to_toml())
+    return StudyPlan(study, tuple(runs), columns, base_toml)

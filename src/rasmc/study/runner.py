@@ -37,7 +37,14 @@ from typing import Any
 import numpy as np
 
 from rasmc.exceptions import DivergenceError, SimulationInterrupted, StudyError
-from rasmc.study.plan import RunSpec, StudyPlan, _base_scenario, plan_study, resolve_scenario
+from rasmc.study.plan import (
+    RunSpec,
+    StudyPlan,
+    plan_study,
+    planned_base,
+    resolve_scenario,
+    scenario_source,
+)
 
 __all__ = ["StudyOutcome", "StudyProgress", "read_table", "run_one", "run_study"]
 
@@ -55,14 +62,22 @@ METRIC_COLUMNS = (
     "wall_time_s",
 )
 
-_BASES: dict[tuple, Any] = {}  # a worker's cache of base scenarios
+#: A process's cache of base scenarios, keyed on the planned text itself (never on the
+#: file's name): a study planned on an edited file gets a new entry, not the old scenario.
+_BASES: dict[tuple[str, str], Any] = {}
+_BASES_MAX = 4
 
 
 def _cached_base(run: RunSpec):
-    key = (run.scenario, json.dumps(run.scenario_set, sort_keys=True, default=str))
-    if key not in _BASES:
-        _BASES[key] = _base_scenario(run.scenario, run.scenario_set)
-    return _BASES[key]
+    if not run.base_toml:  # a hand-made run without the plan's text: read it now
+        return planned_base(run)
+    key = (run.base_dir, run.base_toml)
+    base = _BASES.get(key)
+    if base is None:
+        if len(_BASES) >= _BASES_MAX:
+            _BASES.clear()
+        base = _BASES[key] = planned_base(run)
+    return base
 
 
 def _gain_scale(objects) -> np.ndarray:
@@ -141,15 +156,6 @@ def _metrics(scenario, result, controller) -> dict:
     return row
 
 
-def _cell(value: Any) -> Any:
-    """An axis value as a table cell: numbers, booleans and text as they are, else JSON."""
-    if isinstance(value, bool) or value is None:
-        return value
-    if isinstance(value, (int, float, str)):
-        return value
-    return json.dumps(value)
-
-
 def run_one(run: RunSpec, save_to: str | None = None) -> dict:
     """Do one run and return its row (never raises, except on an interruption).
 
@@ -160,7 +166,7 @@ def run_one(run: RunSpec, save_to: str | None = None) -> dict:
     """
     t0 = time.perf_counter()
     row: dict[str, Any] = {"run": run.index, "seed": run.seed, "controller": run.controller}
-    row.update({k: _cell(v) for k, v in run.values.items()})
+    row.update(run.cells())
     row.update({k: math.nan for k in METRIC_COLUMNS})
     try:
         scenario = resolve_scenario(run, _cached_base(run))
@@ -261,12 +267,36 @@ def read_table(path: str | os.PathLike):
         raise StudyError("", f"{str(p)!r} is not a study table: {exc}") from None
 
 
-def _consolidate(out: Path, csv: bool) -> Any:
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _study_toml(plan: StudyPlan) -> str:
+    """The study as run: every default written out, the base scenario's path absolute."""
+    from rasmc._tables import dump_toml
+
+    data = plan.study.to_dict()
+    data.pop("base_dir", None)
+    data["study"]["scenario"] = scenario_source(plan.study)
+    header = f"# rasmc study {plan.study.study.name!r} (resolved: every default written out)\n"
+    return header + dump_toml(data)
+
+
+def _consolidate(out: Path, csv: bool, plan: StudyPlan) -> Any:
     import pandas as pd
 
     if not _done(out):
         return pd.DataFrame()
     table = read_table(out)
+    # The axis columns again from the plan: parts written by an older version (a number in
+    # one part, a list's JSON text in another) then agree too.
+    by_run = {r.index: r for r in plan.runs}
+    cells = [by_run[int(i)].cells() if int(i) in by_run else {} for i in table["run"]]
+    for col in plan.columns:
+        if col in table:
+            table[col] = [c.get(col, v) for c, v in zip(cells, table[col], strict=True)]
     first = ["run", "seed", "controller", "status", "error"]
     cols = [c for c in first if c in table] + [c for c in table if c not in first]
     table = table[cols]
@@ -409,8 +439,10 @@ def run_study(
 
     Args:
         study: A :class:`~rasmc.study.StudySpec`, a study file or a shipped study's name.
-        out: Output folder: ``study.json``, ``study.toml`` (the plan), ``parts/``,
+        out: Output folder: ``study.json`` (the fingerprint and what the report reads),
+            ``study.toml`` (the study as run, every default written out), ``parts/``,
             ``table.parquet`` (and ``table.csv``), ``runs/run_NNNNNN/`` with ``results``.
+            Both files are written again on each (resumed) run.
         workers: Local processes (default: every core). Ignored with a scheduler.
         scheduler: A Dask scheduler address (``tcp://HOST:PORT``) or a
             ``dask.distributed.Client``; default: the study file's ``dask``, else local.
@@ -424,14 +456,18 @@ def run_study(
         The :class:`StudyOutcome`.
 
     Raises:
-        StudyError: the study is invalid (before any run), or ``out`` holds another
-            study's runs.
+        StudyError: the study is invalid, ``workers < 1``, or ``out`` holds another
+            study's runs (all before anything is written).
         KeyboardInterrupt: on Ctrl-C, after the finished runs are consolidated.
     """
     plan = plan_study(study)
+    if scheduler is None:
+        scheduler = plan.study.study.dask
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if workers < 1:  # refused before anything is written
+        raise StudyError("workers", f"must be ≥ 1, got {workers}")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "parts").mkdir(exist_ok=True)
     manifest = plan.manifest()
     mpath = out / "study.json"
     if mpath.exists():
@@ -446,20 +482,16 @@ def run_study(
                 f"fingerprint {old.get('fingerprint')}; this one is "
                 f"{manifest['fingerprint']}): use another --out, or delete the folder",
             )
-    else:
-        tmp = mpath.with_suffix(".tmp")
-        tmp.write_text(json.dumps(manifest, indent=2) + "\n")
-        os.replace(tmp, mpath)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "parts").mkdir(exist_ok=True)
+    # Written on every (resumed) run: the name, description, tolerance and match are not in
+    # the fingerprint (they do not change a row), and the report reads them from here.
+    _write_text(mpath, json.dumps(manifest, indent=2) + "\n")
+    _write_text(out / "study.toml", _study_toml(plan))
     done = _done(out)
     todo = [r for r in plan.runs if r.index not in done]
     if limit is not None:
         todo = todo[: max(int(limit), 0)]
-    if scheduler is None:
-        scheduler = plan.study.study.dask
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if workers < 1:
-        raise StudyError("workers", f"must be ≥ 1, got {workers}")
 
     def save(run: RunSpec) -> str | None:
         return str(out / "runs" / f"run_{run.index:06d}") if results else None
@@ -477,6 +509,6 @@ def run_study(
     finally:
         if bar is not None:
             bar.close()
-        table = _consolidate(out, csv)
+        table = _consolidate(out, csv, plan)
     failed = int((table["status"] != "ok").sum()) if len(table) else 0
     return StudyOutcome(plan, out, table, executed, failed)
