@@ -226,3 +226,43 @@ def test_missing_gains_are_designed(ur5_design):
     assert np.allclose(ctl.phi, g.phi) and np.allclose(np.diag(ctl.gamma), g.gamma)
     d = ctl.to_dict()
     assert d["designed"] and d["design"]["c"] == g.c.tolist()
+
+
+def test_the_design_counts_the_disturbance_bound_in_the_layer_slope(ur5_design):
+    # eq. (21): k_i holds d1 + d2|q_i| + d3|v_i|. The controller's own k on the reference
+    # (where S = 0, so no Coriolis term), divided by phi, must stay within the sampled limit
+    # the design reports; without the bound in the design it is far above it.
+    from rasmc.controllers import DisturbanceBound
+
+    part, ref, _ = ur5_design
+    robot = part.parameterization.regressor.robot
+    bound = DisturbanceBound([(0.0, 10.0, 0.0, 0.0), (2.0, 1.0, 3.0, 2.0)], robot.nv)
+    ctl = RobustAdaptiveSMC(part, reference=ref, duration=4.0, disturbance_bound=bound)
+    g = ctl.design
+    worst = 0.0
+    for t in np.linspace(0.0, 4.0, 41):
+        s = ref.sample(t)
+        ctl.compute_torque(t, robot.configuration(s.q), s.v, s.q, s.v, s.a)
+        worst = max(worst, float(np.max(ctl.last_step.gain / ctl.phi / g.slope_limit)))
+    assert 0.2 < worst <= 0.5 * 1.05  # ρ_L = 0.5, between the design's own samples
+    blind = design(part, ref, duration=4.0)  # the same task, the bound left out
+    assert np.any((10.0 + blind.delta) / blind.phi > g.slope_limit)
+
+
+def test_the_coriolis_limit_is_the_bound_the_controller_applies(panda):
+    # The nominal bound adds floor·|v| to each of the n entries f_ij: the design's "sampled
+    # Coriolis" figure must cover 10 x max_t sum_j f_ij along the reference, evaluated here
+    # with the controller's own bound object (it counted the floor once: 5.2 for 12.9 here).
+    base = rasmc.base_parameters(rasmc.Regressor(panda))
+    part = rasmc.Partition(base, estimated=base.names)
+    q0 = panda.mid_range()
+    ref = MinimumJerk([q0, q0 + 0.3, q0], times=[0.0, 1.5, 3.0])
+    g = design(part, ref, duration=4.0)
+    assert g.coriolis == "nominal" and g.coriolis_floor > 0
+    F = g.coriolis_bound(panda)
+    s = ref.sample(np.linspace(0.0, 4.0, 120))
+    rows = np.max([F(panda.configuration(s.q[k]), s.v[k]).sum(axis=1) for k in range(120)], 0)
+    reported = np.array([lim.value for lim in g.limits if lim.name == "sampled Coriolis"])
+    assert np.all(reported >= 10.0 * rows * (1 - 1e-9))
+    assert np.all(reported <= 1.02 * 10.0 * rows)  # maxima over the samples, taken apart
+    assert np.all(reported <= g.slope_limit * (1 + 1e-9))

@@ -377,6 +377,7 @@ def design(
     effort_limit: np.ndarray | None = None,
     coriolis_margin: float = 0.5,
     coriolis_floor: float | None = None,
+    disturbance_bound=None,
     layer_fraction: float = LAYER_FRACTION,
     adaptation_fraction: float = ADAPTATION_FRACTION,
     samples: int = 120,
@@ -397,8 +398,11 @@ def design(
         theta_hat_E0: Initial estimate (for the torque check). Default: the nominal values.
         effort_limit: ``(nv,)`` [N·m]. Default: the URDF's (zero or inf means none).
         coriolis_margin: Margin of the nominal Coriolis bound the gain will use.
-        coriolis_floor: Its floor [N·m·s]; default: the largest (≤ 0.5) that keeps the
-            Coriolis term's slope within the sampled limit along the reference.
+        coriolis_floor: Its floor [N·m·s], added to every entry ``f_ij``; default: the
+            largest (≤ 0.5) with which the term passes the keep rule (§4.3).
+        disturbance_bound: The :class:`~rasmc.controllers.DisturbanceBound` the controller
+            adds to ``k_i`` (``d¹ + d²|q_i| + d³|q̇_i|``, eq. (21)); it is part of the
+            layer's slope and of the torque, like ``Σ_j |Y_R,ij| A_j``. Default: none.
         layer_fraction: ``ρ_L``: fraction of the sampled-layer limit used (0 < ρ_L < 1).
         adaptation_fraction: ``ρ_Γ``: fraction of the sampled-adaptation limit (0 < ρ_Γ < 1).
         samples: Number of reference samples checked.
@@ -434,11 +438,10 @@ def design(
 
     # 1. The sampled layer (eqs. (23)-(24)): slope d_i = k_i/phi_i.
     d_max = sampled_slope_limit(m, b, T)
-    # The robust part of the gain, r_i = sum_j |Y_R,ij| A_j (eq. (24)), is part of the slope
-    # k_i/phi_i as well (see step 2).
-    r = np.zeros(n)
-    for _, _, _, Y_R in rows:
-        r = np.maximum(r, np.abs(Y_R) @ partition.robust_bound)
+    # The robust part of the gain, r_i = sum_j |Y_R,ij| A_j + d1 + d2|q_i| + d3|v_i| (eq. (24)),
+    # is part of the slope k_i/phi_i as well (see step 2).
+    r_rows = _robust_gain(partition, rows, ts, disturbance_bound)
+    r = r_rows.max(axis=0)
     c_vec = None if c is None else np.broadcast_to(np.asarray(c, float), (n,)).astype(float)
     c_est = np.full(n, DEFAULT_C) if c_vec is None else c_vec
     needed = 2.0 * r / (c_est * target)  # the slope at which phi_i = c_i ε suffices
@@ -473,23 +476,24 @@ def design(
         better = C > c_rows
         c_rows[better], c_t[better] = C[better], ts[k]
         vmax = max(vmax, float(np.linalg.norm(v)))
-    room = layer_fraction * d_max - (1.0 + coriolis_margin) * c_rows
-    if coriolis_floor is None:
-        coriolis_floor = float(np.clip(np.min(room) / max(vmax, 1e-9), 0.0, 0.5))
-    cor = (1.0 + coriolis_margin) * c_rows + coriolis_floor * vmax
     # The term grows with the actual |v|, not the reference's: keep it only if it stays
-    # within the limit up to CORIOLIS_SPEED_FACTOR times the reference's speed.
-    coriolis = "nominal"
-    if np.any(CORIOLIS_SPEED_FACTOR * cor > d_max):
-        coriolis = "zero"
+    # within the limit up to CORIOLIS_SPEED_FACTOR times the reference's speed. The floor
+    # is added to each of the n entries f_ij of a row: n floor |v| in the row's sum.
+    room = d_max / CORIOLIS_SPEED_FACTOR - (1.0 + coriolis_margin) * c_rows
+    if coriolis_floor is None:
+        coriolis_floor = float(np.clip(np.min(room) / (n * max(vmax, 1e-9)), 0.0, 0.5))
+    cor = CORIOLIS_SPEED_FACTOR * ((1.0 + coriolis_margin) * c_rows + n * coriolis_floor * vmax)
+    coriolis = "nominal" if np.all(cor <= d_max * (1.0 + 1e-9)) else "zero"  # round-off
+    keep = f"{CORIOLIS_SPEED_FACTOR:g} x [(1+margin) sum_j |C_ij| + n floor |v|]"
     limits += Limit.per_joint(
         "sampled Coriolis",
         robot.dof_names,
-        CORIOLIS_SPEED_FACTOR * cor,
-        d_max if coriolis == "nominal" else math.inf,
+        cor if coriolis == "nominal" else np.zeros(n),
+        d_max,
         c_t,
-        f"{CORIOLIS_SPEED_FACTOR:g} x [(1+margin) sum_j |C_ij| + floor |v|] is a "
-        "slope on s_phi,i (eq. (24)); beyond it the term is dropped",
+        (lambda i: f"{keep} is a slope on s_phi,i (eq. (24)); kept")
+        if coriolis == "nominal"
+        else (lambda i: f"dropped: {keep} = {cor[i]:.3g} on this joint (eq. (24))"),
     )
     if coriolis == "zero":
         cor[:] = 0.0
@@ -567,7 +571,7 @@ def design(
     peak = np.zeros(n)
     peak_t = np.zeros(n)
     for k, (_q, _v, Y_E, Y_R, *_) in enumerate(rows):
-        k_gain = np.abs(Y_R) @ partition.robust_bound + delta  # Coriolis term: S = 0 on q_d
+        k_gain = r_rows[k] + delta  # the Coriolis term is 0 on q_d (S = 0)
         tau = np.abs(Y_E @ th_E + Y_R @ partition.robust_nominal) + k_gain
         better = tau > peak
         peak[better], peak_t[better] = tau[better], ts[k]
@@ -611,6 +615,16 @@ def design(
     )
 
 
+def _robust_gain(partition: Partition, rows, ts, disturbance_bound) -> np.ndarray:
+    """``Σ_j |Y_R,ij| A_j + d¹_i + d²_i|q_i| + d³_i|q̇_i|`` at each sample, ``(N, nv)``."""
+    robot = partition.parameterization.regressor.robot
+    out = np.array([np.abs(Y_R) @ partition.robust_bound for *_, Y_R in rows])
+    if disturbance_bound is not None:
+        for k, (q, v, *_) in enumerate(rows):
+            out[k] += disturbance_bound(ts[k], robot.coordinates(q), v)
+    return out
+
+
 def _adaptation_rate(gamma_half, slope, samples) -> tuple[float, float]:
     """``max λ_max(D^-½ Y Γ Yᵀ D^-½)`` over ``samples`` of ``(t, Y_E)``, and its time.
 
@@ -639,6 +653,7 @@ def check_gains(
     control_period: float = 1e-3,
     action: str = "raise",
     samples: int = 60,
+    disturbance_bound=None,
 ) -> list[Limit]:
     """Check given gains against the sampled-layer and sampled-adaptation limits.
 
@@ -656,6 +671,8 @@ def check_gains(
         samples: Number of reference samples checked.
         action: ``"raise"`` (:class:`GainDesignError`), ``"warn"`` (a ``UserWarning``) or
             ``"ignore"``.
+        disturbance_bound: The controller's ``(d¹, d², d³)`` (part of ``k_i``, so of the
+            layer's slope). Default: none.
 
     Returns:
         The limits checked (each with its margin).
@@ -676,9 +693,7 @@ def check_gains(
     ts, m, m_t, rows = sampling_envelope(partition, reference, duration, samples)
     limits: list[Limit] = []
     if phi is not None:
-        r = np.zeros(n)
-        for _, _, _, Y_R in rows:
-            r = np.maximum(r, np.abs(Y_R) @ partition.robust_bound)
+        r = _robust_gain(partition, rows, ts, disturbance_bound).max(axis=0)
         slope = (np.broadcast_to(np.asarray(delta, float), (n,)) + r) / np.broadcast_to(
             np.asarray(phi, float), (n,)
         )
@@ -690,7 +705,7 @@ def check_gains(
             d_max,
             m_t,
             lambda i: (
-                "(sum|Y_R|A + delta)/phi < b(1+coth(bT/2m)) (= 2m/T for b=0), "
+                "(sum|Y_R|A + d + delta)/phi < b(1+coth(bT/2m)) (= 2m/T for b=0), "
                 f"m = {m[i]:.3g}; lower delta or widen phi (eqs. (23)-(24))"
             ),
         )

@@ -129,6 +129,11 @@ class RobustAdaptiveSMC(AdaptiveController):
                 partition.parameterization.regressor.robot, check=False
             )[0]
         self.design = None
+        nv0 = partition.parameterization.regressor.robot.nv
+        if disturbance_bound is not None and disturbance_bound.nv != nv0:
+            raise ShapeError(
+                f"The disturbance bound is for {disturbance_bound.nv} joints; the robot has {nv0}."
+            )
         if not given and phi is None:
             from rasmc.design import design
 
@@ -144,6 +149,7 @@ class RobustAdaptiveSMC(AdaptiveController):
                 control_period=control_period,
                 precision=precision,
                 theta_hat_E0=theta_hat_E0,
+                disturbance_bound=disturbance_bound,
             )
             c, gamma, delta, phi = (
                 self.design.c,
@@ -168,11 +174,6 @@ class RobustAdaptiveSMC(AdaptiveController):
         self.A = partition.robust_bound.copy()
         self.coriolis_bound = coriolis_bound or NominalCoriolisBound(robot, margin=0.5)
         self.disturbance_bound = disturbance_bound or DisturbanceBound.zero(n)
-        if self.disturbance_bound.nv != n:
-            raise ShapeError(
-                f"The disturbance bound is for {self.disturbance_bound.nv} joints; "
-                f"the robot has {n}."
-            )
         self._reg_data = robot.model.createData()  # the compiled step's regressor calls
         self._shape_q, self._shape_v = (robot.nq,), (robot.nv,)
         self.gain_limits = []
@@ -190,6 +191,7 @@ class RobustAdaptiveSMC(AdaptiveController):
                 duration=duration,
                 control_period=control_period,
                 action=action,
+                disturbance_bound=disturbance_bound,
             )
 
     @property
