@@ -218,3 +218,22 @@ def test_a_short_run_in_a_fresh_process_skips_the_compiled_code(monkeypatch):
     assert not res.scenario["compiled"] and ctrl._fast_step() is None  # until a reset
     ctrl.reset()
     assert ctrl._fast_step() is not None
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("name", ["q_d", "v_d", "a_d"])
+@pytest.mark.parametrize("bad", [np.array([0.1]), np.array(0.1), np.zeros(3)])
+def test_a_target_of_the_wrong_shape_is_refused_by_both_laws(monkeypatch, compiled, name, bad):
+    """q_d, v_d, a_d are (nv,): the compiled step must not read past a short one."""
+    if not compiled:
+        monkeypatch.setattr(_kernel, "_KERNELS", False)  # as RASMC_JIT=0 does
+    ctrl = paper_controller(1)
+    ctrl.reset()
+    assert (ctrl._fast_step() is not None) == compiled
+    z = np.zeros(2)
+    args = {"q_d": z, "v_d": z, "a_d": z, name: bad}
+    with pytest.raises(rasmc.exceptions.ShapeError, match=rf"{name} must have shape \(2,\)"):
+        ctrl.compute_torque(0.0, np.array([0.1, 0.2]), z, args["q_d"], args["v_d"], args["a_d"])
+    # the right shapes still work on the same controller, and lists are taken
+    tau = ctrl.compute_torque(0.0, [0.1, 0.2], z, [0.0, 0.0], z, z)
+    assert tau.shape == (2,) and np.all(np.isfinite(tau))

@@ -199,16 +199,43 @@ class RobustAdaptiveSMC(AdaptiveController):
 
     # ---------------------------------------------------------------- the law
     def compute_torque(self, t, q, v, q_d, v_d, a_d):
-        """The torque of eq. (10)/(23) at ``t``; also advances ``θ̂_E`` (forward Euler)."""
+        """The torque of eq. (10)/(23) at ``t``; also advances ``θ̂_E`` (forward Euler).
+
+        ``q`` is ``(nq,)``; ``v``, ``q_d``, ``v_d``, ``a_d`` are ``(nv,)``: a scalar is not
+        broadcast (only a one-joint robot takes it, as its one value). Any other shape
+        raises :class:`~rasmc.exceptions.ShapeError`, with the compiled step and with the
+        numpy law alike.
+        """
         plan = self._plan if self._plan is not None else self._make_plan()
+        as_c = np.ascontiguousarray  # contiguous float arrays, at least 1-d (the step's)
+        qa, va = as_c(q, float), as_c(v, float)
+        qda, vda, ada = as_c(q_d, float), as_c(v_d, float), as_c(a_d, float)
+        n = self._shape_v
+        if (
+            qa.shape != self._shape_q
+            or va.shape != n
+            or qda.shape != n
+            or vda.shape != n
+            or ada.shape != n
+        ):
+            self._shape_error((q, v, q_d, v_d, a_d))
         if not plan:
-            return self._compute_numpy(t, q, v, q_d, v_d, a_d)
-        as_c = np.ascontiguousarray  # the compiled step takes contiguous float arrays
-        q, v = as_c(q, float), as_c(v, float)
-        if q.shape != self._shape_q or v.shape != self._shape_v:
-            self._errors(q, v, q_d, v_d)  # raises the ShapeError
-        self._step(t, q, v, as_c(q_d, float), as_c(v_d, float), as_c(a_d, float))
+            return self._compute_numpy(t, qa, va, qda, vda, ada)
+        self._step(t, qa, va, qda, vda, ada)
         return plan.tau.copy()  # τ (non-finite ones included)
+
+    def _shape_error(self, given) -> None:
+        """Raise the :class:`ShapeError` naming each argument of a wrong shape."""
+        robot = self.robot
+        wrong = []
+        for name, arr in zip(("q", "v", "q_d", "v_d", "a_d"), given, strict=True):
+            want, got = (robot.nq if name == "q" else robot.nv,), np.shape(arr)
+            if np.ascontiguousarray(arr, float).shape != want:
+                wrong.append(f"{name} must have shape {want}, got {got}")
+        raise ShapeError(
+            f"{type(self).__name__}.compute_torque: {'; '.join(wrong)} (the robot has "
+            f"nq = {robot.nq}, nv = {robot.nv}; q_d, v_d and a_d hold one value a joint)."
+        )
 
     def _compute_numpy(self, t, q, v, q_d, v_d, a_d):
         """The law in numpy, one call per term: the reference for the compiled step."""
