@@ -4,14 +4,19 @@
 says ``ok`` or ``failed`` with reasons, each naming the joint, the time and the likely
 cause:
 
-- **diverged**: the run stopped before its end (the simulator's message is kept);
+- **diverged**: the run stopped before its end, a non-finite torque or a velocity past
+  the limit (the simulator's reason is kept);
 - **saturation**: more than ``max_saturated`` of the samples had a torque clipped at the
   URDF effort limit (the law asked for more than the actuators give);
 - **precision**: the largest ``|e_i|`` over the final window is above the expected
   precision: ``max(factor · φ_i/c_i, floor)`` for the boundary-layer law (Section IV's
   ``|e_i| ≲ φ_i/c_i``), ``floor`` otherwise;
-- **layer**: ``s_i`` leaves the boundary layer ``|s_i| ≤ φ_i`` and never comes back
-  before the end of the run (S never reaches the layer).
+- **layer**: ``s_i`` leaves the boundary layer ``|s_i| ≤ φ_i`` (1 % tolerance) for good:
+  the final excursion out of it (outside up to the last sample, or never inside) lasts at
+  least 10 samples and a quarter of the final window (shorter ones, e.g. ``s_i`` grazing
+  the edge at the last samples, are not flagged); its start is reported;
+- **interrupted**: the run was stopped by the user (Ctrl-C): a partial result, not a
+  stability verdict (the verdict is ``failed``, as for any partial result).
 """
 
 from __future__ import annotations
@@ -96,17 +101,37 @@ def assess(
     if not result.completed:
         why = result.info.get("reason", "stopped")
         j = int(np.argmax(np.abs(result.v[-1]))) if n else 0
-        reasons.append(
-            {
-                "cause": "diverged",
-                "joint": names[j] if names else "",
-                "t": t_end,
-                "value": float(abs(result.v[-1][j])) if n else float("nan"),
-                "limit": float("nan"),
-                "message": f"the run {why} at t = {t_end:.3f} s (fastest joint {names[j]!r}); "
-                "the sampled loop or the plant integrator went unstable",
-            }
-        )
+        if why == "interrupted":  # Ctrl-C (SimulationInterrupted): says nothing of stability
+            reasons.append(
+                {
+                    "cause": "interrupted",
+                    "joint": "",
+                    "t": t_end,
+                    "value": float("nan"),
+                    "limit": float("nan"),
+                    "message": f"the run was stopped at t = {t_end:.3f} s by the user "
+                    f"(interrupted after {n} steps): a partial result, nothing said of "
+                    "its stability",
+                }
+            )
+        else:
+            what = (
+                "the controller returned a non-finite torque"
+                if why == "non-finite torque"
+                else f"the run {why}"
+            )
+            reasons.append(
+                {
+                    "cause": "diverged",
+                    "joint": names[j] if names else "",
+                    "t": t_end,
+                    "value": float(abs(result.v[-1][j])) if n else float("nan"),
+                    "limit": float("nan"),
+                    "message": f"{what} at t = {t_end:.3f} s"
+                    + (f" (fastest joint {names[j]!r})" if n and names else "")
+                    + "; the sampled loop or the plant integrator went unstable",
+                }
+            )
     if n:
         sat = result.saturated
         frac = float(np.mean(np.any(sat, axis=1)))
@@ -158,22 +183,54 @@ def assess(
                 }
             )
         if phi is not None:
-            inside = np.abs(result.S) <= 1.01 * np.asarray(phi, float)
-            for j in range(inside.shape[1]):
-                out = np.flatnonzero(~inside[:, j])
-                if out.size == 0 or np.any(inside[out[0] :, j]):
-                    continue
-                t_out = float(result.t[out[0]])
-                reasons.append(
-                    {
-                        "cause": "layer",
-                        "joint": names[j],
-                        "t": t_out,
-                        "value": float(np.min(np.abs(result.S[out[0] :, j]))),
-                        "limit": float(np.broadcast_to(phi, (len(names),))[j]),
-                        "message": f"s of {names[j]!r} leaves the boundary layer at "
-                        f"t = {t_out:.3f} s and never comes back: the switching gain delta "
-                        "is too small for the model error, or the sampled loop chatters",
-                    }
-                )
+            reasons += _layer_reasons(result, phi, window, names)
     return Health(not reasons, reasons, (float(window[0]), float(window[1])))
+
+
+#: The final excursion of ``s_i`` out of the layer counts when it lasts at least this many
+#: samples ...
+LAYER_MIN_SAMPLES = 10
+#: ... and at least this fraction of the final window's length.
+LAYER_MIN_FRACTION = 0.25
+
+
+def _layer_reasons(result, phi, window, names) -> list[dict]:
+    """The ``layer`` reasons: ``s_i`` out of ``|s_i| ≤ 1.01 φ_i`` from some time to the end.
+
+    Only the final excursion is looked at (the run's last stretch outside the layer, up to
+    its last sample): it starts after the last sample inside, or at the start if ``s_i``
+    never enters. It counts when it is at least :data:`LAYER_MIN_SAMPLES` samples long and
+    at least :data:`LAYER_MIN_FRACTION` of the window ``[t0, t1]`` (so that a healthy run
+    whose ``s_i`` grazes the layer's edge at its last samples is not flagged).
+    """
+    t = result.t
+    phi_v = np.broadcast_to(np.asarray(phi, float), (len(names),))
+    inside = np.abs(result.S) <= 1.01 * phi_v
+    min_time = LAYER_MIN_FRACTION * max(float(window[1]) - float(window[0]), 0.0)
+    reasons = []
+    for j in range(inside.shape[1]):
+        if inside[-1, j]:
+            continue
+        ins = np.flatnonzero(inside[:, j])
+        k0 = int(ins[-1]) + 1 if ins.size else 0  # the final excursion: rows k0 .. end
+        if len(t) - k0 < LAYER_MIN_SAMPLES or float(t[-1] - t[k0]) < min_time:
+            continue
+        t_out = float(t[k0])
+        if ins.size:
+            what = f"leaves the boundary layer at t = {t_out:.3f} s and stays out to the end"
+        else:
+            what = "never enters the boundary layer"
+        reasons.append(
+            {
+                "cause": "layer",
+                "joint": names[j],
+                "t": t_out,
+                "value": float(np.min(np.abs(result.S[k0:, j]))),
+                "limit": float(phi_v[j]),
+                "message": f"s of {names[j]!r} {what} (t = {t[-1]:.3f} s), "
+                f"|s| >= {np.min(np.abs(result.S[k0:, j])):.3g} > phi = {phi_v[j]:.3g}: "
+                "the switching gain delta is too small for the model error, or the sampled "
+                "loop chatters",
+            }
+        )
+    return reasons

@@ -1,0 +1,92 @@
+"""Fixes from the simulation/health review: each test failed before its fix."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from rasmc.exceptions import SimulationInterrupted
+from rasmc.paper import paper_controller, paper_plant
+from rasmc.simulation import simulate
+from rasmc.trajectories import Constant
+
+Q0 = np.deg2rad([60.0, -60.0])
+PHI = 0.5  # paper_controller(1)'s boundary layer
+
+
+@pytest.fixture(scope="module")
+def example1():
+    """Example 1, 3 s: s starts outside the layer (|s| = π at t = 0), enters it by ~1.9 s."""
+    res = simulate(paper_controller(1), paper_plant(1), Constant([0, 0]), 3.0, q0=Q0, v0=[0, 0])
+    assert res.health().ok
+    assert np.all(np.abs(res.S[0]) > PHI) and np.all(np.abs(res.S[res.t >= 2.0]) < PHI)
+    return res
+
+
+def _with_s(res, rows, joint, value):
+    out = copy.deepcopy(res)
+    S = out.S.copy()
+    S[rows, joint] = value
+    out.S = S
+    return out
+
+
+def test_health_flags_s_leaving_the_layer_for_good_after_entering_it(example1):
+    # window [2.5, 3] s; s_2 out from t = 2.7 s to the end: 0.3 s, 301 samples
+    res = _with_s(example1, example1.t >= 2.7 - 1e-12, 1, -3 * PHI)
+    h = res.health()
+    layer = [r for r in h.reasons if r["cause"] == "layer"]
+    assert not h.ok and len(layer) == 1
+    assert layer[0]["joint"] == res.joint_names[1]
+    assert layer[0]["t"] == pytest.approx(2.7)
+    assert layer[0]["value"] == pytest.approx(3 * PHI)
+    assert "leaves the boundary layer at t = 2.700 s" in h.message()
+
+
+def test_health_does_not_flag_s_grazing_the_layer_edge_at_the_end(example1):
+    inside = _with_s(example1, example1.t < 2.0, slice(None), 0.0)  # inside from t = 0
+    assert inside.health().ok
+    # the last 2 samples at 1.02 φ (outside the 1 % tolerance): too short to mean anything
+    grazing = _with_s(inside, slice(-2, None), 0, 1.02 * PHI)
+    assert grazing.health().ok, grazing.health().message()
+    # 9 samples, or 0.1 s (< a quarter of the 0.5 s window): not flagged either
+    assert _with_s(inside, slice(-9, None), 0, 1.02 * PHI).health().ok
+    assert _with_s(inside, example1.t > 2.9 + 1e-9, 0, 1.02 * PHI).health().ok
+    # 0.2 s (> 0.125 s) out: flagged
+    late = _with_s(inside, example1.t > 2.8 + 1e-9, 0, 1.02 * PHI).health()
+    assert [r["cause"] for r in late.reasons] == ["layer"]
+    assert late.reasons[0]["t"] == pytest.approx(2.801)
+
+
+def test_health_flags_s_that_never_enters_the_layer(example1):
+    res = _with_s(example1, slice(None), 0, 2 * PHI)
+    layer = [r for r in res.health().reasons if r["cause"] == "layer"]
+    assert len(layer) == 1 and layer[0]["t"] == 0.0
+    assert "never enters the boundary layer" in layer[0]["message"]
+
+
+def test_an_interrupted_run_is_not_called_unstable():
+    def stop_at_half(fraction):
+        if fraction >= 0.5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SimulationInterrupted) as info:
+        simulate(
+            paper_controller(1),
+            paper_plant(1),
+            Constant([0, 0]),
+            0.4,
+            q0=Q0,
+            v0=[0, 0],
+            progress=stop_at_half,
+        )
+    partial = info.value.partial
+    assert partial.info["reason"] == "interrupted"
+    h = partial.health()
+    assert h.verdict == "failed"  # a partial result is not a healthy run
+    assert [r["cause"] for r in h.reasons] == ["interrupted"]
+    t_end = float(partial.t[-1])
+    assert f"stopped at t = {t_end:.3f} s by the user" in h.message()
+    assert "unstable" not in h.message() and "diverged" not in h.message()
