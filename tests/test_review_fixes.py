@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import copy
+import warnings
 
 import numpy as np
 import pytest
 
+from rasmc.controllers import RobustAdaptiveSMC
 from rasmc.exceptions import SimulationInterrupted
-from rasmc.paper import paper_controller, paper_plant
-from rasmc.simulation import simulate
+from rasmc.paper import paper_controller, paper_partition, paper_plant
+from rasmc.parameters import Partition, base_parameters
+from rasmc.regressor import Regressor
+from rasmc.simulation import Plant, simulate
 from rasmc.trajectories import Constant
 
 Q0 = np.deg2rad([60.0, -60.0])
@@ -90,3 +94,43 @@ def test_an_interrupted_run_is_not_called_unstable():
     t_end = float(partial.t[-1])
     assert f"stopped at t = {t_end:.3f} s by the user" in h.message()
     assert "unstable" not in h.message() and "diverged" not in h.message()
+
+
+def _warnings_of(run):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run()
+    return [str(w.message) for w in caught if "control period" in str(w.message)]
+
+
+def test_simulate_warns_when_gains_run_at_a_longer_period_than_checked(two_link):
+    ctrl = paper_controller(1)  # given gains, checked at T = 1 ms (the default)
+    assert ctrl.checked_period == 1e-3
+    ref = Constant([0, 0])
+
+    def run(T, c=ctrl):
+        return lambda: simulate(c, paper_plant(1), ref, 0.02, q0=Q0, control_period=T)
+
+    [msg] = _warnings_of(run(2e-3))
+    assert "T = 0.001 s" in msg and "control_period = 0.002 s" in msg
+    assert "control_period=0.001" in msg and "RobustAdaptiveSMC(..., control_period=0.002)" in msg
+    assert _warnings_of(run(1e-3)) == [] and _warnings_of(run(5e-4)) == []  # limits hold
+    # gains checked at the run's period, or not checked at all: nothing to say
+    at_2ms = RobustAdaptiveSMC(
+        paper_partition(), c=3.0, gamma=0.05, delta=2.0, phi=0.5, control_period=2e-3
+    )
+    assert _warnings_of(run(2e-3, at_2ms)) == []
+    unchecked = RobustAdaptiveSMC(
+        paper_partition(), c=3.0, gamma=0.05, delta=2.0, phi=0.5, check_gains=False
+    )
+    assert unchecked.checked_period is None and _warnings_of(run(2e-3, unchecked)) == []
+
+
+def test_simulate_warns_for_designed_gains_too(two_link):
+    base = base_parameters(Regressor(two_link))
+    ctrl = RobustAdaptiveSMC(Partition(base, estimated=base.names), duration=0.1)
+    assert ctrl.design is not None and ctrl.checked_period == ctrl.design.control_period
+    [msg] = _warnings_of(
+        lambda: simulate(ctrl, Plant(two_link.copy()), Constant([0, 0]), 0.02, control_period=4e-3)
+    )
+    assert "designed for a control period T = 0.001 s" in msg

@@ -24,6 +24,7 @@ import os
 import signal
 import threading
 import time as _time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -743,6 +744,10 @@ def simulate(
         DivergenceError: the state became non-finite or too fast; ``.partial`` holds the
             result so far.
         SimulationInterrupted: on Ctrl-C; ``.partial`` holds the result so far.
+
+    Warns:
+        UserWarning: the controller's gains were designed or checked at a shorter control
+            period than ``control_period`` (``RobustAdaptiveSMC.checked_period``).
     """
     if integrator not in INTEGRATORS:
         raise ConfigurationError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}.")
@@ -754,6 +759,7 @@ def simulate(
         raise ConfigurationError(
             f"substeps must be a positive integer (or None: chosen from the plant); got {substeps}."
         )
+    _check_period(controller, control_period)
     given = substeps
     if crossing_depth is not None and (
         int(crossing_depth) != crossing_depth or not 0 <= crossing_depth <= 20
@@ -1065,6 +1071,29 @@ def simulate(
     if progress is not None:
         progress(1.0)
     return build(N, True)
+
+
+def _check_period(controller, control_period: float) -> None:
+    """Warn when the controller's gains were designed or checked at a shorter period.
+
+    The sampled-loop limits (``rasmc.design``) get tighter as ``T`` grows and hold at any
+    shorter period, so only a longer one is warned about; a controller that does not know
+    its period (no ``checked_period``, or ``None``) is not.
+    """
+    T0 = getattr(controller, "checked_period", None)
+    if T0 is None or not control_period > T0 * (1.0 + 1e-9):
+        return
+    how = "designed" if getattr(controller, "design", None) is not None else "checked"
+    warnings.warn(
+        f"The gains of {type(controller).__name__} were {how} for a control period "
+        f"T = {T0:g} s, but simulate() runs them at control_period = {control_period:g} s: "
+        "the sampled-loop limits hold only at T or shorter (at a longer period the law can "
+        f"saturate or go unstable). Simulate with control_period={T0:g}, or build the "
+        f"controller for the new period: RobustAdaptiveSMC(..., "
+        f"control_period={control_period:g}).",
+        UserWarning,
+        stacklevel=3,
+    )
 
 
 def _derived(

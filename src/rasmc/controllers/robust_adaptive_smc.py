@@ -91,7 +91,9 @@ class RobustAdaptiveSMC(AdaptiveController):
         reference: The reference the run follows; used to design missing gains and to
             check given ones. Default: the robot's reference posture, at rest.
         duration: How long the reference is followed [s] (for the design/check).
-        control_period: The sampling period ``T`` the run uses [s].
+        control_period: The sampling period ``T`` the run uses [s]: the gains are designed
+            or checked at it (kept in :attr:`checked_period`; :func:`rasmc.simulate` warns
+            when it runs them at a longer period).
         precision: Target ``|e_i|`` [rad] of the design (:func:`rasmc.design.design`).
         check_gains: For given gains: ``"warn"`` (default), ``"raise"``/``True``
             (:class:`~rasmc.exceptions.GainDesignError` naming the joint, the limit and
@@ -176,7 +178,13 @@ class RobustAdaptiveSMC(AdaptiveController):
         self._reg_data = robot.model.createData()  # the compiled step's regressor calls
         self._shape_q, self._shape_v = (robot.nq,), (robot.nv,)
         self.gain_limits = []
+        #: The period ``T`` [s] the gains were designed or checked at (``None``: neither,
+        #: e.g. ``check_gains=False``); :func:`rasmc.simulate` warns at a longer one.
+        self.checked_period: float | None = None
+        if self.design is not None:
+            self.checked_period = float(self.design.control_period)
         if self.design is None and check_gains and self.phi is not None:
+            self.checked_period = float(control_period)
             from rasmc.design import check_gains as _check
 
             action = check_gains if isinstance(check_gains, str) else "raise"
