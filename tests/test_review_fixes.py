@@ -8,8 +8,8 @@ import warnings
 import numpy as np
 import pytest
 
-from rasmc.controllers import RobustAdaptiveSMC
-from rasmc.exceptions import SimulationInterrupted
+from rasmc.controllers import ComputedTorque, RobustAdaptiveSMC
+from rasmc.exceptions import DivergenceError, ResultFormatError, SimulationInterrupted
 from rasmc.paper import paper_controller, paper_partition, paper_plant
 from rasmc.parameters import Partition, base_parameters
 from rasmc.regressor import Regressor
@@ -134,3 +134,33 @@ def test_simulate_warns_for_designed_gains_too(two_link):
         lambda: simulate(ctrl, Plant(two_link.copy()), Constant([0, 0]), 0.02, control_period=4e-3)
     )
     assert "designed for a control period T = 0.001 s" in msg
+
+
+def test_metrics_final_error_is_at_the_end_of_the_window(example1):
+    res = example1
+    last = int(np.flatnonzero(res.t <= 1.0 + 1e-12)[-1])  # the window's last sample, t = 1 s
+    assert res.t[last] == pytest.approx(1.0)
+    m = res.metrics(0.0, 1.0)
+    np.testing.assert_array_equal(m["final_error"], np.abs(res.e[last]))
+    assert not np.allclose(np.abs(res.e[last]), np.abs(res.e[-1]))  # the test can tell
+    np.testing.assert_array_equal(res.metrics()["final_error"], np.abs(res.e[-1]))
+
+
+class _NaN(ComputedTorque):
+    def compute_torque(self, t, q, v, q_d, v_d, a_d):
+        return np.full(2, np.nan)
+
+
+def test_a_partial_result_with_no_row_has_a_repr_metrics_error_and_nan_reaching_time(two_link):
+    with pytest.raises(DivergenceError) as info:
+        simulate(_NaN(two_link, kp=10, kd=5), Plant(two_link.copy()), Constant([0.1, 0.2]), 0.1)
+    p = info.value.partial
+    assert p.n_steps == 0
+    assert "partial, 0 steps, no sample" in repr(p)
+    with pytest.raises(ResultFormatError, match="holds no sample"):
+        p.metrics()
+    with pytest.raises(ResultFormatError, match="holds no sample"):
+        p.metrics(0.0, 0.05)
+    assert np.isnan(p.reaching_time(0.1))
+    h = p.health()
+    assert h.verdict == "failed" and "non-finite torque" in h.message()

@@ -136,12 +136,21 @@ class SimulationResult:
         """Tracking and effort figures over a window (default: the whole run).
 
         Returns a JSON-serialisable dict with, per joint: ``max_abs_error`` [rad],
-        ``rms_error`` [rad], ``final_error`` [rad], ``max_abs_S``, ``rms_torque`` [N·m],
-        ``max_abs_torque`` [N·m], ``effort`` (``∫ τ² dt`` [N²·m²·s]), ``chattering``
-        (total variation ``Σ_k |τ_{k+1} − τ_k|`` [N·m]); and the counts of saturated and
-        limit-violating samples.
+        ``rms_error`` [rad], ``final_error`` (``|e|`` at the window's last sample) [rad],
+        ``max_abs_S``, ``rms_torque`` [N·m], ``max_abs_torque`` [N·m], ``effort``
+        (``∫ τ² dt`` [N²·m²·s]), ``chattering`` (total variation ``Σ_k |τ_{k+1} − τ_k|``
+        [N·m]); and the counts of saturated and limit-violating samples.
+
+        Raises:
+            ResultFormatError: the window holds no sample (or the result none at all: a
+                run stopped before its first step).
         """
         m = self.window(t_start, t_end)
+        if not self.n_steps:
+            raise ResultFormatError(
+                "The result holds no sample (the run stopped before its first step): "
+                "it has no metrics."
+            )
         if not np.any(m):
             raise ResultFormatError(
                 f"The window [{t_start}, {t_end}] holds no sample; the run covers "
@@ -159,7 +168,7 @@ class SimulationResult:
             "joints": self.joint_names,
             "max_abs_error": np.max(np.abs(e), axis=0).tolist(),
             "rms_error": np.sqrt(np.mean(e**2, axis=0)).tolist(),
-            "final_error": np.abs(self.e[-1]).tolist(),
+            "final_error": np.abs(e[-1]).tolist(),  # at the window's last sample
             "max_abs_S": np.max(np.abs(S), axis=0).tolist(),
             "rms_torque": np.sqrt(np.mean(tau**2, axis=0)).tolist(),
             "max_abs_torque": np.max(np.abs(tau), axis=0).tolist(),
@@ -181,7 +190,13 @@ class SimulationResult:
         return assess(self, **kwargs)
 
     def reaching_time(self, phi: np.ndarray, tolerance: float = 0.0) -> float:
-        """First time after which every ``|s_i| ≤ φ_i (1 + tolerance)`` holds to the end."""
+        """First time after which every ``|s_i| ≤ φ_i (1 + tolerance)`` holds to the end.
+
+        ``inf`` if some ``|s_i|`` is outside at the last sample; ``nan`` for a result with
+        no sample (a run stopped before its first step).
+        """
+        if not self.n_steps:
+            return float("nan")
         phi = np.broadcast_to(np.asarray(phi, float), (self.S.shape[1],))
         inside = np.all(np.abs(self.S) <= phi * (1 + tolerance), axis=1)
         outside = np.flatnonzero(~inside)
@@ -307,10 +322,8 @@ class SimulationResult:
 
     def __repr__(self) -> str:
         state = "complete" if self.completed else "partial"
-        return (
-            f"SimulationResult({state}, {self.n_steps} steps, t=[{self.t[0]:.3g}, "
-            f"{self.t[-1]:.3g}] s, joints={self.joint_names})"
-        )
+        span = f"t=[{self.t[0]:.3g}, {self.t[-1]:.3g}] s" if self.n_steps else "no sample"
+        return f"SimulationResult({state}, {self.n_steps} steps, {span}, joints={self.joint_names})"
 
 
 def load_result(directory: str | os.PathLike) -> SimulationResult:
