@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rasmc.controllers import ComputedTorque, RobustAdaptiveSMC
-from rasmc.exceptions import DivergenceError, ResultFormatError, SimulationInterrupted
+from rasmc.exceptions import DivergenceError, ResultFormatError, ShapeError, SimulationInterrupted
 from rasmc.paper import paper_controller, paper_partition, paper_plant
 from rasmc.parameters import Partition, base_parameters
 from rasmc.regressor import Regressor
@@ -164,3 +164,20 @@ def test_a_partial_result_with_no_row_has_a_repr_metrics_error_and_nan_reaching_
     assert np.isnan(p.reaching_time(0.1))
     h = p.health()
     assert h.verdict == "failed" and "non-finite torque" in h.message()
+
+
+class _ThreeJoints:
+    """A reference not from rasmc.trajectories, with 3 coordinates."""
+
+    def sample(self, t):
+        return Constant([0.0, 0.0, 0.0]).sample(t)
+
+
+@pytest.mark.parametrize(
+    ("ref", "size"),
+    [(Constant([0.0, 0.0, 0.0]), 3), (Constant([0.0]), 1), (_ThreeJoints(), 3)],
+)
+def test_a_reference_of_the_wrong_size_is_a_shape_error(ref, size):
+    ctrl, plant = paper_controller(1), paper_plant(1)
+    with pytest.raises(ShapeError, match=rf"reference .* gives q of {size} value.*nv = 2"):
+        simulate(ctrl, plant, ref, 0.1, check_reference=False)

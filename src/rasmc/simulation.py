@@ -807,18 +807,7 @@ def simulate(
 
     if check_reference and isinstance(reference, Reference):
         check_limits(reference, true0, t_end=duration)
-    # The reference at every control instant, up front (one vectorised call).
-    if isinstance(reference, Reference):
-        ref_all = reference.sample(ts)
-        Qd, Vd, Ad = (
-            np.asarray(x, float).reshape(N, nv) for x in (ref_all.q, ref_all.v, ref_all.a)
-        )
-    else:
-        rows = [reference.sample(float(t)) for t in ts]
-        Qd, Vd, Ad = (
-            np.array([np.asarray(getattr(r, f), float) for r in rows]).reshape(N, nv)
-            for f in ("q", "v", "a")
-        )
+    Qd, Vd, Ad = _sample_reference(reference, ts, nv)
     q = _as_configuration(true0, Qd[0] if q0 is None else q0, "q0")
     v = np.array(Vd[0] if v0 is None else v0, float).reshape(-1)
     if v.shape != (nv,):
@@ -1071,6 +1060,42 @@ def simulate(
     if progress is not None:
         progress(1.0)
     return build(N, True)
+
+
+def _sample_reference(reference, ts: np.ndarray, nv: int):
+    """``(Q_d, V_d, A_d)``, each ``(N, nv)``: the reference at every control instant.
+
+    One vectorised call for a :mod:`rasmc.trajectories` reference, else ``sample(t)`` per
+    instant. Raises :class:`ShapeError` where a sample does not hold ``nv`` values.
+    """
+    N = ts.shape[0]
+
+    def refuse(f, size, t):
+        text = repr(reference)
+        text = text if len(text) <= 120 else text[:117] + "..."
+        raise ShapeError(
+            f"The reference {text} gives {f} of {size} value(s) at t = {t:g} s; the robot "
+            f"has nv = {nv} joint coordinates: give a reference of {nv} (each of .q, .v, .a "
+            f"of shape ({nv},))."
+        )
+
+    out = []
+    if isinstance(reference, Reference):
+        ref_all = reference.sample(ts)
+        for f in ("q", "v", "a"):
+            x = np.asarray(getattr(ref_all, f), float)
+            if x.size != N * nv or x.shape[0] != N:
+                refuse(f, x.size // N if x.shape[:1] == (N,) else x.size, float(ts[0]))
+            out.append(x.reshape(N, nv))
+        return tuple(out)
+    rows = [reference.sample(float(t)) for t in ts]
+    for f in ("q", "v", "a"):
+        vals = [np.asarray(getattr(r, f), float).reshape(-1) for r in rows]
+        for k, x in enumerate(vals):
+            if x.size != nv:
+                refuse(f, x.size, float(ts[k]))
+        out.append(np.array(vals).reshape(N, nv))
+    return tuple(out)
 
 
 def _check_period(controller, control_period: float) -> None:
