@@ -24,6 +24,7 @@ import os
 import signal
 import threading
 import time as _time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -743,6 +744,10 @@ def simulate(
         DivergenceError: the state became non-finite or too fast; ``.partial`` holds the
             result so far.
         SimulationInterrupted: on Ctrl-C; ``.partial`` holds the result so far.
+
+    Warns:
+        UserWarning: the controller's gains were designed or checked at a shorter control
+            period than ``control_period`` (``RobustAdaptiveSMC.checked_period``).
     """
     if integrator not in INTEGRATORS:
         raise ConfigurationError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}.")
@@ -754,6 +759,7 @@ def simulate(
         raise ConfigurationError(
             f"substeps must be a positive integer (or None: chosen from the plant); got {substeps}."
         )
+    _check_period(controller, control_period)
     given = substeps
     if crossing_depth is not None and (
         int(crossing_depth) != crossing_depth or not 0 <= crossing_depth <= 20
@@ -801,18 +807,7 @@ def simulate(
 
     if check_reference and isinstance(reference, Reference):
         check_limits(reference, true0, t_end=duration)
-    # The reference at every control instant, up front (one vectorised call).
-    if isinstance(reference, Reference):
-        ref_all = reference.sample(ts)
-        Qd, Vd, Ad = (
-            np.asarray(x, float).reshape(N, nv) for x in (ref_all.q, ref_all.v, ref_all.a)
-        )
-    else:
-        rows = [reference.sample(float(t)) for t in ts]
-        Qd, Vd, Ad = (
-            np.array([np.asarray(getattr(r, f), float) for r in rows]).reshape(N, nv)
-            for f in ("q", "v", "a")
-        )
+    Qd, Vd, Ad = _sample_reference(reference, ts, nv)
     q = _as_configuration(true0, Qd[0] if q0 is None else q0, "q0")
     v = np.array(Vd[0] if v0 is None else v0, float).reshape(-1)
     if v.shape != (nv,):
@@ -1065,6 +1060,65 @@ def simulate(
     if progress is not None:
         progress(1.0)
     return build(N, True)
+
+
+def _sample_reference(reference, ts: np.ndarray, nv: int):
+    """``(Q_d, V_d, A_d)``, each ``(N, nv)``: the reference at every control instant.
+
+    One vectorised call for a :mod:`rasmc.trajectories` reference, else ``sample(t)`` per
+    instant. Raises :class:`ShapeError` where a sample does not hold ``nv`` values.
+    """
+    N = ts.shape[0]
+
+    def refuse(f, size, t):
+        text = repr(reference)
+        text = text if len(text) <= 120 else text[:117] + "..."
+        raise ShapeError(
+            f"The reference {text} gives {f} of {size} value(s) at t = {t:g} s; the robot "
+            f"has nv = {nv} joint coordinates: give a reference of {nv} (each of .q, .v, .a "
+            f"of shape ({nv},))."
+        )
+
+    out = []
+    if isinstance(reference, Reference):
+        ref_all = reference.sample(ts)
+        for f in ("q", "v", "a"):
+            x = np.asarray(getattr(ref_all, f), float)
+            if x.size != N * nv or x.shape[0] != N:
+                refuse(f, x.size // N if x.shape[:1] == (N,) else x.size, float(ts[0]))
+            out.append(x.reshape(N, nv))
+        return tuple(out)
+    rows = [reference.sample(float(t)) for t in ts]
+    for f in ("q", "v", "a"):
+        vals = [np.asarray(getattr(r, f), float).reshape(-1) for r in rows]
+        for k, x in enumerate(vals):
+            if x.size != nv:
+                refuse(f, x.size, float(ts[k]))
+        out.append(np.array(vals).reshape(N, nv))
+    return tuple(out)
+
+
+def _check_period(controller, control_period: float) -> None:
+    """Warn when the controller's gains were designed or checked at a shorter period.
+
+    The sampled-loop limits (``rasmc.design``) get tighter as ``T`` grows and hold at any
+    shorter period, so only a longer one is warned about; a controller that does not know
+    its period (no ``checked_period``, or ``None``) is not.
+    """
+    T0 = getattr(controller, "checked_period", None)
+    if T0 is None or not control_period > T0 * (1.0 + 1e-9):
+        return
+    how = "designed" if getattr(controller, "design", None) is not None else "checked"
+    warnings.warn(
+        f"The gains of {type(controller).__name__} were {how} for a control period "
+        f"T = {T0:g} s, but simulate() runs them at control_period = {control_period:g} s: "
+        "the sampled-loop limits hold only at T or shorter (at a longer period the law can "
+        f"saturate or go unstable). Simulate with control_period={T0:g}, or build the "
+        f"controller for the new period: RobustAdaptiveSMC(..., "
+        f"control_period={control_period:g}).",
+        UserWarning,
+        stacklevel=3,
+    )
 
 
 def _derived(
