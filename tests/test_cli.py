@@ -264,6 +264,38 @@ def test_inspect_json_and_locked_joints(capsys):
     assert len(data["base_parameters"]) >= 1
 
 
+def test_inspect_json_is_strict_json_for_unlimited_joints(capsys):
+    # kinova has continuous joints (no limits): RFC 8259 has no Infinity.
+    code, out, _ = run(capsys, "inspect", "kinova", "--json", "--no-base")
+    assert code == 0
+
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    data = json.loads(out, parse_constant=refuse)
+    assert "inf" in {j["upper"] for j in data["joints"]}
+
+
+def test_a_run_cut_short_is_judged_on_divergence_and_saturation_only(capsys, tmp_path):
+    # ur5_payload stopped mid-move at 0.5 s: its layer and precision are not judged, as
+    # the health docstring says of `rasmc run --duration` (it failed on "s leaves the
+    # boundary layer" before).
+    code, _, err = run(
+        capsys,
+        "run",
+        "ur5_payload",
+        "--duration",
+        "0.5",
+        "--no-figures",
+        "-q",
+        "--out",
+        str(tmp_path / "short"),
+    )
+    assert code == 0, err
+    metrics = json.loads((tmp_path / "short" / "metrics.json").read_text())
+    assert metrics["health"]["ok"] and metrics["completed"]
+
+
 def test_inspect_a_urdf_path(capsys):
     from rasmc.robots import robot_path
 

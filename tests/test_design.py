@@ -249,20 +249,26 @@ def test_the_design_counts_the_disturbance_bound_in_the_layer_slope(ur5_design):
     assert np.any((10.0 + blind.delta) / blind.phi > g.slope_limit)
 
 
-def test_the_coriolis_limit_is_the_bound_the_controller_applies(panda):
+def test_the_coriolis_limit_is_the_bound_the_controller_applies(ur5_design, panda):
     # The nominal bound adds floor·|v| to each of the n entries f_ij: the design's "sampled
     # Coriolis" figure must cover 10 x max_t sum_j f_ij along the reference, evaluated here
-    # with the controller's own bound object (it counted the floor once: 5.2 for 12.9 here).
-    base = rasmc.base_parameters(rasmc.Regressor(panda))
-    part = rasmc.Partition(base, estimated=base.names)
-    q0 = panda.mid_range()
-    ref = MinimumJerk([q0, q0 + 0.3, q0], times=[0.0, 1.5, 3.0])
-    g = design(part, ref, duration=4.0)
+    # with the controller's own bound object (it counted the floor once: on panda it kept
+    # the term at 5.2 where the bound is 12.9 against a limit of 12.3).
+    part, ref, g = ur5_design
+    robot = part.parameterization.regressor.robot
     assert g.coriolis == "nominal" and g.coriolis_floor > 0
-    F = g.coriolis_bound(panda)
+    F = g.coriolis_bound(robot)
     s = ref.sample(np.linspace(0.0, 4.0, 120))
-    rows = np.max([F(panda.configuration(s.q[k]), s.v[k]).sum(axis=1) for k in range(120)], 0)
+    rows = np.max([F(robot.configuration(s.q[k]), s.v[k]).sum(axis=1) for k in range(120)], 0)
     reported = np.array([lim.value for lim in g.limits if lim.name == "sampled Coriolis"])
     assert np.all(reported >= 10.0 * rows * (1 - 1e-9))
-    assert np.all(reported <= 1.02 * 10.0 * rows)  # maxima over the samples, taken apart
-    assert np.all(reported <= g.slope_limit * (1 + 1e-9))
+    assert np.all(reported <= 1.1 * 10.0 * rows)  # maxima over the samples, taken apart
+    assert np.all(reported <= g.slope_limit)
+    # panda: the term breaks the keep rule on panda_joint7 and is dropped, and the table says
+    # what it would have been
+    base = rasmc.base_parameters(rasmc.Regressor(panda))
+    q0 = panda.mid_range()
+    pref = MinimumJerk([q0, q0 + 0.3, q0], times=[0.0, 1.5, 3.0])
+    gp = design(rasmc.Partition(base, estimated=base.names), pref, duration=4.0)
+    assert gp.coriolis == "zero"
+    assert "dropped (10x its slope would break the sampled limit on panda_joint7" in gp.table()

@@ -217,6 +217,23 @@ def test_a_number_is_every_joint_in_a_reference():
     np.testing.assert_allclose(ref.sample(0.5).q, 0.1 + 0.2 * np.sin(np.pi * 0.5))  # t = 1/(4f)
 
 
+def test_a_number_is_every_joint_in_the_initial_state():
+    sc = load_scenario(with_("simulation", {"duration": 0.05, "q0_deg": 30.0, "v0": 0.0}))
+    kw = sc.build().simulate_kwargs
+    np.testing.assert_allclose(kw["q0"], np.deg2rad([30.0, 30.0]))
+    np.testing.assert_array_equal(kw["v0"], [0.0, 0.0])
+
+
+def test_the_sign_form_needs_given_gains():
+    # The design is for the boundary layer; the sign form used to take the two-link arm's
+    # c = 3, gamma = 0.05, delta = 2 on any robot without a word.
+    data = with_("controller", {"type": "rasmc", "form": "sign"})
+    with pytest.raises(ScenarioError, match=r"^controller\.form: 'sign' needs given gains"):
+        load_scenario(data)
+    given = with_("controller", {"form": "sign", "c": 3.0, "gamma": 0.05, "delta": 2.0})
+    assert load_scenario(given).build().controller.phi is None
+
+
 def test_changing_the_controller_type_replaces_the_table():
     sc = load_scenario({"extends": "paper_example1", "controller": {"type": "computed_torque"}})
     assert set(sc.controller) == {"type", "kp", "kd", "include_friction", "model", "theta_hat_E0"}
@@ -411,8 +428,16 @@ BUILD_ERRORS = [
         "partition.extra_estimated: Unknown parameter name 'joint1.viscus'",
         "'joint1.viscous'",
     ),
-    (with_("simulation.q0_deg", [1.0]), "simulation.q0_deg: must be a list of 2 numbers", ""),
-    (with_("simulation.v0", [0.0] * 3), "simulation.v0: must be a list of 2 numbers", ""),
+    (
+        with_("simulation.q0_deg", [1.0]),
+        "simulation.q0_deg: must be a number or a list of 2 numbers",
+        "got [1.0]",
+    ),
+    (
+        with_("simulation.v0", [0.0] * 3),
+        "simulation.v0: must be a number or a list of 2 numbers",
+        "got [0.0, 0.0, 0.0]",
+    ),
     (
         with_("controller.c", [1.0, 2.0, 3.0]),
         "controller.c: must be a positive number or a list of 2",

@@ -211,3 +211,17 @@ def test_the_resolved_study_is_written_as_study_toml(tmp_path):
     assert tomllib.loads(text)["study"]["scenario"] == str(path.resolve())
     again = plan_study(load_study(out / "study.toml"))  # read from its own folder
     assert again.fingerprint() == outcome.plan.fingerprint()
+
+
+def test_rasmc_sign_on_a_designed_base_is_refused_before_any_run(tmp_path):
+    # The sign form takes given gains; on a base whose gains are designed it used to take
+    # the two-link arm's c = 3, gamma = 0.05, delta = 2 on any robot.
+    base = tmp_path / "designed.toml"
+    base.write_text(
+        '[robot]\nname = "two_link"\n[reference]\nkind = "constant"\n'
+        "[controller]\n[simulation]\nduration = 0.2\n"
+    )
+    study = {"study": {"scenario": str(base), "controllers": ["rasmc", "rasmc_sign"]}}
+    with pytest.raises(StudyError, match="'rasmc_sign' needs given gains"):
+        plan_study(study_from_dict(study))
+    plan_study(study_from_dict({"study": {**study["study"], "scenario": "paper_example1"}}))

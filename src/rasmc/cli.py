@@ -201,19 +201,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from rasmc.scenario import load_scenario, run_scenario
 
     overrides = _parse_set(args.set or [])
-    if args.duration is not None:
-        overrides["simulation.duration"] = args.duration
     scenario = load_scenario(args.scenario, overrides=overrides or None)
+    if args.duration is not None:  # checked now; run_scenario judges a shortened run as such
+        load_scenario(scenario, overrides={"simulation.duration": args.duration})
+    duration = scenario.duration if args.duration is None else args.duration
     out = Path(args.out) if args.out else Path("out") / safe_folder_name(scenario.name)
-    bar = _progress_for(args, scenario.duration, scenario.name)
+    bar = _progress_for(args, duration, scenario.name)
     figures = False if args.no_figures else None
-    _say(args, f"Running {scenario.name!r} ({scenario.duration:g} s) -> {out}")
+    _say(args, f"Running {scenario.name!r} ({duration:g} s) -> {out}")
     try:
         run = run_scenario(
             scenario,
             out,
             progress=bar,
             figures=figures,
+            duration=args.duration,
             overwrite=args.overwrite,
             parallel_figures=True,
         )
@@ -357,7 +359,9 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     )
     data = _inspect_data(robot, base=not args.no_base)
     if args.json:
-        print(json.dumps(data, indent=2, default=str))
+        from rasmc.results import to_jsonable
+
+        print(json.dumps(to_jsonable(data), indent=2, default=str))  # inf as "inf": JSON
         return EXIT_OK
     print(
         f"Robot {data['name']!r}: nq = {data['nq']}, nv = {data['nv']}, "

@@ -244,7 +244,13 @@ class GainDesign:
         lines.append(
             f"Coriolis bound: (1 + {self.coriolis_margin:g})|C| + {self.coriolis_floor:.3g}·|v|"
             if self.coriolis == "nominal"
-            else "Coriolis bound: dropped (its slope would break a light joint's sampled limit)"
+            else "Coriolis bound: dropped (10x its slope would break the sampled limit on "
+            + ", ".join(
+                f"{lim.where}: {lim.note.split(' = ')[-1]}"
+                for lim in self.limits
+                if lim.name == "sampled Coriolis" and "> the limit" in lim.note
+            )
+            + ")"
         )
         lines.append(f"{'limit':<20}{'where':<24}{'value':>11}{'bound':>11}{'margin':>8}  t [s]")
         for lim in self.limits:
@@ -399,7 +405,8 @@ def design(
         effort_limit: ``(nv,)`` [N·m]. Default: the URDF's (zero or inf means none).
         coriolis_margin: Margin of the nominal Coriolis bound the gain will use.
         coriolis_floor: Its floor [N·m·s], added to every entry ``f_ij``; default: the
-            largest (≤ 0.5) with which the term passes the keep rule (§4.3).
+            largest (≤ 0.5) that keeps the term's slope, ``n·floor·|v|`` included, within
+            ``layer_fraction`` of the sampled limit along the reference.
         disturbance_bound: The :class:`~rasmc.controllers.DisturbanceBound` the controller
             adds to ``k_i`` (``d¹ + d²|q_i| + d³|q̇_i|``, eq. (21)); it is part of the
             layer's slope and of the torque, like ``Σ_j |Y_R,ij| A_j``. Default: none.
@@ -479,7 +486,7 @@ def design(
     # The term grows with the actual |v|, not the reference's: keep it only if it stays
     # within the limit up to CORIOLIS_SPEED_FACTOR times the reference's speed. The floor
     # is added to each of the n entries f_ij of a row: n floor |v| in the row's sum.
-    room = d_max / CORIOLIS_SPEED_FACTOR - (1.0 + coriolis_margin) * c_rows
+    room = layer_fraction * d_max - (1.0 + coriolis_margin) * c_rows  # at the reference's speed
     if coriolis_floor is None:
         coriolis_floor = float(np.clip(np.min(room) / (n * max(vmax, 1e-9)), 0.0, 0.5))
     cor = CORIOLIS_SPEED_FACTOR * ((1.0 + coriolis_margin) * c_rows + n * coriolis_floor * vmax)
@@ -493,7 +500,12 @@ def design(
         c_t,
         (lambda i: f"{keep} is a slope on s_phi,i (eq. (24)); kept")
         if coriolis == "nominal"
-        else (lambda i: f"dropped: {keep} = {cor[i]:.3g} on this joint (eq. (24))"),
+        else (
+            lambda i: (
+                f"dropped: {keep} = {cor[i]:.4g}"
+                + (f" > the limit {d_max[i]:.4g}" if cor[i] > d_max[i] else "")
+            )
+        ),
     )
     if coriolis == "zero":
         cor[:] = 0.0

@@ -302,14 +302,15 @@ def _controller(m: schema.ScenarioModel, robot, partition, reference):
         )
 
 
-def _simulate_kwargs(s: schema.Simulation) -> dict:
+def _simulate_kwargs(s: schema.Simulation, nv: int) -> dict:
     keys = {"duration", "control_period", "integrator", "max_velocity"}
     out = s.model_dump(include=keys, exclude_none=True)
     out["substeps"] = None if s.substeps == "auto" else s.substeps  # None: from the plant
+    vec = lambda x: np.broadcast_to(np.asarray(x, float), (nv,)).copy()  # noqa: E731
     if s.q0 is not None or s.q0_deg is not None:
-        out["q0"] = np.array(s.q0, float) if s.q0 is not None else np.deg2rad(s.q0_deg)
+        out["q0"] = vec(s.q0) if s.q0 is not None else np.deg2rad(vec(s.q0_deg))
     if s.v0 is not None:
-        out["v0"] = np.array(s.v0, float)
+        out["v0"] = vec(s.v0)
     return out
 
 
@@ -322,5 +323,5 @@ def build(sc: Scenario) -> ScenarioObjects:
     reference = _reference(m.reference, robot)
     partition = _partition(m, robot, payload)
     controller = _controller(m, robot, partition, reference)
-    kwargs = MappingProxyType(_simulate_kwargs(m.simulation))
+    kwargs = MappingProxyType(_simulate_kwargs(m.simulation, robot.nv))
     return ScenarioObjects(sc, robot, plant, reference, controller, partition, kwargs)

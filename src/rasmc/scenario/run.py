@@ -164,7 +164,9 @@ def run_scenario(
         out: Output folder (created). ``None``: nothing is written.
         progress: Called with the fraction done (0..1), about every 1 % of the run.
         figures: Override ``outputs.figures``.
-        duration: Override ``simulation.duration`` [s].
+        duration: Override ``simulation.duration`` [s]. A run cut shorter than the
+            scenario's own duration is judged only on divergence and saturation (it stops
+            mid-task: its precision and layer are not the scenario's to judge).
         overwrite: Replace an existing non-empty ``out`` as a whole (else refused, before
             the run starts).
         parallel_figures: Draw the figures in a second process started before the run
@@ -184,6 +186,7 @@ def run_scenario(
     from rasmc.results import check_output_folder
 
     scenario = load_scenario(scenario)
+    cut_short = duration is not None and duration < scenario.duration  # judged as such
     if duration is not None:
         scenario = scenario.with_overrides({"simulation.duration": duration})
     draw = scenario.outputs["figures"] if figures is None else figures
@@ -216,7 +219,8 @@ def run_scenario(
     wall = time.perf_counter() - t0
     metrics = _metrics(scenario, result, objects.controller, wall)
     window = tuple(metrics["window"]["window"]) if "window" in metrics else None
-    health = result.health(window=window, steady="window_fallback" not in metrics)
+    steady = "window_fallback" not in metrics and not cut_short
+    health = result.health(window=window, steady=steady)
     result.info["health"] = metrics["health"] = health.to_dict()  # saved in scenario.json too
     if getattr(objects.controller, "design", None) is not None:
         metrics["design"] = objects.controller.design.to_dict()

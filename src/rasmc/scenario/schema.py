@@ -70,7 +70,6 @@ def _listed(value: Any) -> Any:
 Vec = _vec(_F, "a number")
 PosVec = _vec(_P, "a positive number")
 NonNegVec = _vec(_N, "a non-negative number")
-List = Annotated[list[_F], _L, rule("a list of {n}numbers", "nv")]
 Name = Annotated[str, _L]
 Names = Annotated[list[Name], BeforeValidator(_listed), rule("a list of names")]
 Values = Annotated[  # θ̂ values: "nominal", one per parameter, or name = value
@@ -288,9 +287,13 @@ class Rasmc(Table):
     @model_validator(mode="before")
     @classmethod
     def _given_gains(cls, d: Any) -> Any:
-        given = isinstance(d, Mapping) and (
-            {"c", "gamma", "delta", "phi"} & set(d) or d.get("form") == "sign"
-        )
+        given = isinstance(d, Mapping) and {"c", "gamma", "delta", "phi"} & set(d)
+        if isinstance(d, Mapping) and d.get("form") == "sign" and not given:
+            raise err(
+                "'sign' needs given gains c, gamma and delta (the design is for the "
+                "boundary-layer form); give them, or leave form out for designed gains",
+                ".form",
+            )
         return {"c": 3.0, "gamma": 0.05, "delta": 2.0} | dict(d) if given else d
 
     @model_validator(mode="after")
@@ -379,9 +382,9 @@ class Simulation(Table):
         Literal["auto"] | Annotated[int, Field(ge=1)], rule('an integer >= 1 or "auto"')
     ] = Field("auto", description='plant steps per control period; "auto": from the plant')
     integrator: choice(*INTEGRATORS) = "auto"
-    q0: List | None = Field(None, description="joint coordinates [rad]")
-    q0_deg: List | None = Field(None, description="joint coordinates [deg]")
-    v0: List | None = Field(None, description="[rad/s]; default: the reference at t = 0")
+    q0: Vec | None = Field(None, description="joint coordinates [rad]")
+    q0_deg: Vec | None = Field(None, description="joint coordinates [deg]")
+    v0: Vec | None = Field(None, description="[rad/s]; default: the reference at t = 0")
     max_velocity: Pos | None = Field(None, description="[rad/s]: faster means divergence")
 
     @model_validator(mode="after")

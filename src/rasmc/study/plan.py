@@ -376,6 +376,12 @@ def _controller_section(base_ctrl: dict, kind: str, options: Mapping[str, Any]) 
             )
         c["form"] = "boundary_layer"
     elif kind == "rasmc_sign":
+        if c.get("c") is None:
+            raise StudyError(
+                "study.controllers",
+                "'rasmc_sign' needs given gains (controller.c, gamma, delta) in the base "
+                "scenario: the design is for the boundary-layer form",
+            )
         c["form"] = "sign"
         c.pop("phi", None)
     elif kind == "rasmc_fixed":
@@ -470,6 +476,8 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
         try:
             _controller_section(base.to_dict()["controller"], kind, options)
         except StudyError as exc:
+            if exc.key_path == "study.controllers":
+                raise
             raise StudyError("study.controllers", f"{name!r}: {exc}") from None
         for key, value in options.get("set", {}).items():
             # As a run does it: the kind's [controller] first, then the variant's keys.
