@@ -280,7 +280,14 @@ def detach_payload(robot: Robot, payload: Payload, *, name: str | None = None) -
     else:
         new = pin.Inertia.FromDynamicParameters(params)
         eig = np.linalg.eigvalsh(np.asarray(new.inertia))
-        if eig[0] < -1e-9 * max(eig[-1], 1e-12):
+        # Round-off of the subtraction scales with the inertias subtracted (about the joint
+        # frame's origin), not with the remainder: a point mass leaves ~0 eigenvalues.
+        size = max(
+            float(np.max(np.abs(np.asarray(body.toDynamicParameters())[4:]))),
+            float(np.max(np.abs(np.asarray(moved.toDynamicParameters())[4:]))),
+            1e-12,
+        )
+        if eig[0] < -INERTIA_TOLERANCE * size:
             raise ConfigurationError(
                 f"Cannot detach {payload!r} from {robot.name!r}: the remaining inertia of "
                 f"{robot.body_name(joint)!r} would not be positive semidefinite ({eig.tolist()})."
