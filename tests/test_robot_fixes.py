@@ -38,3 +38,20 @@ def test_detach_still_refuses_more_rotational_inertia_than_the_body_has(two_link
     loaded = attach_payload(two_link, Payload.point_mass(1.0, "tool"))
     with pytest.raises(ConfigurationError, match="positive semidefinite"):
         detach_payload(loaded, Payload.sphere(1.0, 0.1, "tool"))  # same mass, more inertia
+
+
+# ------------------------------------------------------------- copies keep the record
+def test_copies_keep_payloads_and_locked_joints():
+    robot = rasmc.load_robot("two_link", locked_joints=["joint2"])
+    payload = Payload.point_mass(0.7, "tool")
+    loaded = attach_payload(robot, payload)
+    assert loaded.locked_joint_names == ["joint2"]  # attach_payload's rename kept it
+    for copy in (loaded.copy(), loaded.with_friction(damping=[0.1], friction=[0.2])):
+        assert copy.locked_joint_names == ["joint2"]
+        assert copy.payloads == (payload,)
+        recorded = rasmc.Plant(copy).to_dict()["robot"]["payloads"]
+        assert [Payload.from_dict(p) for p in recorded] == [payload]
+    # and the copy's list is its own
+    copy = loaded.copy()
+    copy.locked_joint_names.append("x")
+    assert loaded.locked_joint_names == ["joint2"]

@@ -215,7 +215,7 @@ def _frame_in_joint(robot: Robot, payload: Payload) -> tuple[int, pin.SE3]:
 
 def _renamed(robot: Robot, name: str) -> Robot:
     lazy = robot._lazy_geometry  # meshes not read yet: the new robot reads them when asked
-    return Robot(
+    out = Robot(
         robot.model,
         None if lazy is not None else robot.visual_model,
         None if lazy is not None else robot.collision_model,
@@ -224,6 +224,9 @@ def _renamed(robot: Robot, name: str) -> Robot:
         q_reference=robot.q_reference,
         _geometry=lazy,
     )
+    out.locked_joint_names = list(robot.locked_joint_names)
+    out.payloads = tuple(robot.payloads)
+    return out
 
 
 def attach_payload(robot: Robot, payload: Payload, *, name: str | None = None) -> Robot:

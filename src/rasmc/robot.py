@@ -132,6 +132,8 @@ class Robot:
         self.link_names: list[str] = [self.body_name(j) for j in self._joint_ids]
         #: Joints of the URDF locked when loading (given, or grippers locked by default).
         self.locked_joint_names: list[str] = []
+        #: Payloads carried (set by :func:`rasmc.payload.attach_payload`), for the record.
+        self.payloads: tuple = ()
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -619,13 +621,17 @@ class Robot:
 
     # ------------------------------------------------------------------- editing
     def copy(self) -> Robot:
-        """A deep copy: its model can be edited without touching this one."""
+        """A deep copy: its model can be edited without touching this one.
+
+        The record of how it was built is kept: :attr:`locked_joint_names` and
+        :attr:`payloads` (the inertias of a copy carry the payloads too).
+        """
         if self._lazy_geometry is not None:  # not read yet: the copy reads its own
             visual, collision = None, None
         else:
             visual = None if self._visual_model is None else self._visual_model.copy()
             collision = None if self._collision_model is None else self._collision_model.copy()
-        return Robot(
+        out = Robot(
             self.model.copy(),
             visual,
             collision,
@@ -634,6 +640,9 @@ class Robot:
             q_reference=self.q_reference,
             _geometry=self._lazy_geometry,
         )
+        out.locked_joint_names = list(self.locked_joint_names)
+        out.payloads = tuple(getattr(self, "payloads", ()))
+        return out
 
     def with_friction(self, damping=None, friction=None) -> Robot:
         """A copy with other viscous (``damping``) and/or Coulomb (``friction``) coefficients."""
