@@ -55,3 +55,57 @@ def test_copies_keep_payloads_and_locked_joints():
     copy = loaded.copy()
     copy.locked_joint_names.append("x")
     assert loaded.locked_joint_names == ["joint2"]
+
+
+# ------------------------------------------------------------------- mimic joints
+_I = '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+_LIMIT = '<limit lower="-1" upper="1" effort="10" velocity="1"/>'
+
+
+def _mimic_urdf(follower: str = "j2") -> str:
+    links = "".join(
+        f'<link name="{n}"><inertial><origin xyz="0.1 0 0"/><mass value="1"/>{_I}</inertial></link>'
+        for n in ("l1", "l2")
+    )
+    return (
+        f'<robot name="m"><link name="base"/>{links}'
+        f'<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>'
+        f'<axis xyz="0 1 0"/>{_LIMIT}</joint>'
+        f'<joint name="{follower}" type="revolute"><parent link="l1"/><child link="l2"/>'
+        f'<origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>{_LIMIT}'
+        '<mimic joint="j1" multiplier="2.5" offset="0.1"/></joint></robot>'
+    )
+
+
+def test_a_free_mimic_joint_is_loaded_with_a_warning_naming_it():
+    from rasmc.robot import MimicJointWarning
+
+    with pytest.warns(MimicJointWarning) as caught:
+        robot = rasmc.Robot.from_urdf(_mimic_urdf())
+    message = str(caught[0].message)
+    for part in (
+        "'j2' mimics 'j1'",
+        "multiplier 2.5",
+        "offset 0.1",
+        "independent",
+        "locked_joints",
+    ):
+        assert part in message, message
+    assert robot.nv == 2  # not coupled: two independent joints, as the warning says
+
+
+def test_a_locked_mimic_joint_loads_silently():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = rasmc.Robot.from_urdf(_mimic_urdf(), locked_joints=["j2"])
+    assert robot.joint_names == ["j1"]
+    # a gripper's mimic finger locked by default: only the gripper notice
+    from rasmc.robot import GripperLockedNotice
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.simplefilter("ignore", GripperLockedNotice)
+        robot = rasmc.Robot.from_urdf(_mimic_urdf("finger_joint"))
+    assert robot.joint_names == ["j1"] and robot.locked_joint_names == ["finger_joint"]

@@ -48,11 +48,21 @@ from rasmc.urdf_checks import (
     urdfdom_diagnosis,
 )
 
-__all__ = ["GripperLockedNotice", "Robot", "example_robot_names", "gripper_joints"]
+__all__ = [
+    "GripperLockedNotice",
+    "MimicJointWarning",
+    "Robot",
+    "example_robot_names",
+    "gripper_joints",
+]
 
 
 class GripperLockedNotice(UserWarning):
     """Notice that gripper joints were locked by default (filter it to silence it)."""
+
+
+class MimicJointWarning(UserWarning):
+    """A URDF ``<mimic>`` joint stays free: rasmc simulates it as an independent joint."""
 
 
 _FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
@@ -429,6 +439,7 @@ class Robot:
             _geometry=lazy,
         )
         robot.locked_joint_names = list(locked_joints)
+        _warn_free_mimic_joints(robot)
         return robot
 
     # ------------------------------------------------------------------- properties
@@ -735,6 +746,36 @@ class Robot:
         if x.shape != (n,):
             raise ShapeError(f"{what} has shape {x.shape}; {self.name!r} needs shape ({n},).")
         return x
+
+
+def _warn_free_mimic_joints(robot: Robot) -> None:
+    """Warn about the URDF's ``<mimic>`` joints that were not locked (they are not coupled)."""
+    xml = robot.source.urdf_xml if robot.source is not None else ""
+    if "mimic" not in xml:
+        return
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:  # an example robot's file that Pinocchio read but ET does not
+        return
+    names, free = [], []
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is None or joint.get("name") not in robot.joint_names:
+            continue
+        names.append(joint.get("name"))
+        free.append(
+            f"{names[-1]!r} mimics {mimic.get('joint')!r} (multiplier "
+            f"{mimic.get('multiplier', '1')}, offset {mimic.get('offset', '0')})"
+        )
+    if free:
+        warnings.warn(
+            f"rasmc: {robot.name!r}: joint {'; joint '.join(free)} in the URDF. rasmc does not "
+            "couple mimic joints: each is simulated as an independent actuated joint (its own "
+            f"torque and control channel). Lock it with locked_joints={names} to hold it "
+            "fixed instead.",
+            MimicJointWarning,
+            stacklevel=5,
+        )
 
 
 def _is_gripper_name(name: str) -> bool:
