@@ -109,3 +109,84 @@ def test_a_locked_mimic_joint_loads_silently():
         warnings.simplefilter("ignore", GripperLockedNotice)
         robot = rasmc.Robot.from_urdf(_mimic_urdf("finger_joint"))
     assert robot.joint_names == ["j1"] and robot.locked_joint_names == ["finger_joint"]
+
+
+# ---------------------------------------------------------- a joint that moves no mass
+def _arm(
+    l2_inertial: str, j2: str = 'type="revolute"', j2_axis: str = "0 1 0", j2_at: str = "0.4 0 0"
+) -> str:
+    """A two-joint arm; l1 carries 1 kg off both axes, l2 carries ``l2_inertial``."""
+    return (
+        '<robot name="arm"><link name="base"/>'
+        f'<link name="l1"><inertial><origin xyz="0.2 0 0.1"/><mass value="1"/>{_I}</inertial>'
+        f'</link><link name="l2">{l2_inertial}</link>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>'
+        f'<axis xyz="0 0 1"/>{_LIMIT}</joint>'
+        f'<joint name="j2" {j2}><parent link="l1"/><child link="l2"/><origin xyz="{j2_at}"/>'
+        f'<axis xyz="{j2_axis}"/>{_LIMIT}</joint></robot>'
+    )
+
+
+_POINT_ON_AXIS = '<inertial><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>'  # noqa: E501
+_POINT_OFF_AXIS = _POINT_ON_AXIS.replace("<mass", '<origin xyz="0.3 0 0"/><mass')
+
+
+@pytest.mark.parametrize(
+    "l2, j2",
+    [
+        ("", 'type="revolute"'),  # no <inertial>
+        ("", 'type="prismatic"'),
+        (_POINT_ON_AXIS, 'type="revolute"'),  # a point mass on j2's axis: no inertia about it
+    ],
+    ids=["no-inertial", "prismatic", "point-on-axis"],
+)
+def test_a_joint_that_moves_no_inertia_is_refused_at_load(l2, j2):
+    from rasmc.exceptions import InertialError
+
+    text = _arm(l2, j2)
+    with pytest.raises(InertialError) as caught:
+        rasmc.Robot.from_urdf(text)
+    message = str(caught.value)
+    for part in ("['j2']", "['l2']", "<inertial>", "locked_joints=['j2']", "armature"):
+        assert part in message, message
+    assert "'j1'" not in message  # j1 moves l1's mass: not blamed
+    # the fixes the message offers load it
+    assert rasmc.Robot.from_urdf(text, locked_joints=["j2"]).joint_names == ["j1"]
+    loose = rasmc.Robot.from_urdf(text, check_inertials=False)
+    loose.model.armature = np.array([0.0, 0.01])
+    assert np.linalg.eigvalsh(loose.mass_matrix(loose.neutral()))[0] > 0
+
+
+def test_a_massless_subtree_names_every_joint_and_link_of_it():
+    from rasmc.exceptions import InertialError
+
+    text = _arm("").replace(
+        f'<inertial><origin xyz="0.2 0 0.1"/><mass value="1"/>{_I}</inertial>', ""
+    )
+    with pytest.raises(InertialError, match=r"\['j1', 'j2'\].*\['l1', 'l2'\]"):
+        rasmc.Robot.from_urdf(text)
+
+
+def test_coaxial_joints_with_no_mass_between_them_are_refused():
+    from rasmc.exceptions import InertialError
+
+    # j2 turns about j1's axis (z), and l1 carries nothing: M = [[a, a], [a, a]] everywhere.
+    text = _arm(_POINT_OFF_AXIS, j2_axis="0 0 1", j2_at="0 0 0.4").replace(
+        f'<inertial><origin xyz="0.2 0 0.1"/><mass value="1"/>{_I}</inertial>', ""
+    )
+    with pytest.raises(InertialError, match=r"\['j1', 'j2'\].*same inertia"):
+        rasmc.Robot.from_urdf(text)
+
+
+@pytest.mark.parametrize("l2", [_POINT_OFF_AXIS, ""], ids=["point-off-axis", "massless-middle"])
+def test_arms_whose_mass_matrix_is_regular_still_load(l2):
+    if l2:  # a point mass off the axis: the paper's two-link arm is made of these
+        robot = rasmc.Robot.from_urdf(_arm(l2))
+    else:  # a massless link between two joints, with mass beyond: M is regular
+        text = _arm(_POINT_OFF_AXIS).replace(
+            f'<inertial><origin xyz="0.2 0 0.1"/><mass value="1"/>{_I}</inertial>', ""
+        )
+        robot = rasmc.Robot.from_urdf(text)
+    q = robot.neutral()
+    assert np.linalg.eigvalsh(robot.mass_matrix(q))[0] > 1e-6
+    assert np.all(np.isfinite(robot.forward_dynamics(q, np.zeros(2), np.ones(2))))

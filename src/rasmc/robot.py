@@ -31,6 +31,7 @@ import pinocchio as pin
 from rasmc._validation import as_vector
 from rasmc.exceptions import (
     FloatingBaseError,
+    InertialError,
     MalformedURDFError,
     NoMovableJointError,
     RobotLoadError,
@@ -89,6 +90,7 @@ class _Source:
     fix_base: bool = False
     lock_grippers: bool = True
     allow_paths: tuple[str, ...] = ()  # further mesh folders (rasmc.viz reads only these)
+    check_inertials: bool = True
 
 
 class Robot:
@@ -242,6 +244,7 @@ class Robot:
             fix_base,
             lock_grippers,
             allow_paths=tuple(str(Path(p).resolve()) for p in allow_paths),
+            check_inertials=check_inertials,
         )
         return cls._finish(
             model,
@@ -439,6 +442,8 @@ class Robot:
             _geometry=lazy,
         )
         robot.locked_joint_names = list(locked_joints)
+        if source is None or source.check_inertials:
+            _check_mass_matrix(robot)
         _warn_free_mimic_joints(robot)
         return robot
 
@@ -746,6 +751,75 @@ class Robot:
         if x.shape != (n,):
             raise ShapeError(f"{what} has shape {x.shape}; {self.name!r} needs shape ({n},).")
         return x
+
+
+#: ``M(q)`` is taken as singular below this fraction of its largest diagonal entry or
+#: eigenvalue. Real arms are far above it (the least of example-robot-data: ~1e-7).
+_SINGULAR_M = 1e-12
+
+
+def _check_mass_matrix(robot: Robot) -> None:
+    """Refuse a robot whose ``M(q)`` is singular at every posture tried (a massless subtree).
+
+    The postures are the reference one and two seeded random ones: a joint whose subtree
+    has no mass (prismatic), or no inertia about the joint's axis (revolute: no mass, or
+    all of it on the axis), has a zero diagonal entry of ``M`` at each of them. A singular
+    ``M`` with a positive diagonal (e.g. two coaxial joints with no mass between them) is
+    refused too, naming the joints of its null direction. A posture where the arm alone is
+    singular (coaxial joints at one angle) is not refused, since other postures are fine.
+    """
+    rng = np.random.default_rng(0)
+    postures = [robot.q_reference] + [robot.random_configuration(rng) for _ in range(2)]
+    zero = np.ones(robot.nv, bool)
+    singular, null = True, np.zeros(robot.nv)
+    for q in postures:
+        M = robot.mass_matrix(q)
+        if not np.all(np.isfinite(M)):
+            return  # a non-finite inertial: check_urdf's business, not this check's
+        diag = np.diag(M)
+        zero &= diag <= _SINGULAR_M * max(float(diag.max()), 0.0)
+        w, V = np.linalg.eigh(M)
+        if w[0] > _SINGULAR_M * max(float(w[-1]), 0.0):
+            singular = False
+        else:
+            null = np.maximum(null, np.abs(V[:, 0]))
+    if not zero.any() and not singular:
+        return
+    dofs = np.flatnonzero(zero) if zero.any() else np.flatnonzero(null > 0.1)
+    model = robot.model
+    joints = [
+        j
+        for j in robot._joint_ids
+        if any(model.idx_vs[j] <= d < model.idx_vs[j] + model.nvs[j] for d in dofs)
+    ]
+    names = [model.names[j] for j in joints]
+    links = []
+    for j in joints:
+        for f in model.frames:
+            if (
+                f.type == pin.FrameType.BODY
+                and f.parentJoint in model.subtrees[j]
+                and f.name not in links
+            ):
+                links.append(f.name)
+    if zero.any():
+        what = (
+            f"the joints {names} move no inertia: their diagonal entries of M(q) are zero, "
+            f"because the links they carry, {links}, have no mass (or, for a revolute joint, "
+            "all of it on the joint's axis)"
+        )
+    else:
+        what = (
+            f"the joints {names} move the same inertia in the same way (e.g. coaxial joints "
+            f"with no mass between them; links carried: {links})"
+        )
+    raise InertialError(
+        f"{robot.name!r}: {what}, so M(q) is singular at every posture tried and the "
+        "forward dynamics and the controllers' designs cannot be computed. Give these links "
+        f"an <inertial> (mass and inertia), lock the joints with locked_joints={names}, or "
+        "add armature (rotor inertia) to them: load with check_inertials=False and set "
+        "robot.model.armature."
+    )
 
 
 def _warn_free_mimic_joints(robot: Robot) -> None:
