@@ -91,6 +91,9 @@ class _Source:
     lock_grippers: bool = True
     allow_paths: tuple[str, ...] = ()  # further mesh folders (rasmc.viz reads only these)
     check_inertials: bool = True
+    q_locked: tuple[float, ...] | None = None  # as given (full model before locking)
+    max_dof: int | None = DEFAULT_MAX_DOF
+    package_dirs_given: bool = False  # package_dirs given by the caller (not the default)
 
 
 class Robot:
@@ -205,6 +208,7 @@ class Robot:
                 f"The URDF's root element is <{root.tag}>; a URDF must have a <robot> root element."
             )
         robot_name = name or root.get("name") or (Path(path).stem if path else "robot")
+        package_dirs_given = package_dirs is not None
         if package_dirs is None:
             package_dirs = _default_package_dirs(path)
         package_dirs = tuple(str(p) for p in package_dirs)
@@ -237,7 +241,7 @@ class Robot:
         src = _Source(
             "file" if path else "xml",
             robot_name,
-            path,
+            None if path is None else str(Path(path).resolve()),
             xml,
             package_dirs,
             tuple(locked_joints),
@@ -245,6 +249,9 @@ class Robot:
             lock_grippers,
             allow_paths=tuple(str(Path(p).resolve()) for p in allow_paths),
             check_inertials=check_inertials,
+            q_locked=_as_record(q_locked),
+            max_dof=max_dof,
+            package_dirs_given=package_dirs_given,
         )
         return cls._finish(
             model,
@@ -306,6 +313,7 @@ class Robot:
             tuple(locked_joints),
             fix_base,
             lock_grippers,
+            q_locked=_as_record(q_locked),
         )
         return cls._finish(
             model,
@@ -711,10 +719,21 @@ class Robot:
         return np.where(limited, 0.5 * (np.where(limited, lo, 0) + np.where(limited, hi, 0)), ref)
 
     def spec(self) -> dict:
-        """A JSON-serialisable description from which :func:`rasmc.load_robot` rebuilds it.
+        """A JSON-serialisable description from which :func:`rasmc.robot_from_spec` rebuilds it.
 
-        ``{"robot": name_or_path, "locked_joints": [...], "fix_base": bool}``; a robot built
-        from an XML string carries the XML itself under ``"urdf_xml"``.
+        ``{"robot": name_or_path, "locked_joints": [...], "fix_base": bool}`` and, when they
+        were given, the other loading options: ``"q_locked"`` (the posture of the locked
+        joints, a list of ``nq`` numbers of the model before locking), ``"lock_grippers"``,
+        ``"name"``, ``"package_dirs"``, ``"allow_paths"``, ``"check_inertials"`` and
+        ``"max_dof"``. A missing key means the loader's default, so older specs still load.
+
+        A robot built from an XML string carries the XML itself under ``"urdf_xml"``. A
+        robot shipped in ``robots/`` is recorded by its short name. Another URDF file is
+        recorded by its absolute path (``"robot"``), which finds it from any working
+        directory, and, when the file lies inside the working directory, also by its path
+        relative to it (``"robot_relative"``), which finds it in a copy of the project at
+        another place (a result folder moved to another machine, run from the project's
+        top). Folders (``package_dirs``, ``allow_paths``) are recorded as absolute paths.
         """
         src = self.source
         if src is None:
@@ -726,10 +745,25 @@ class Robot:
         }
         if not src.lock_grippers:
             out["lock_grippers"] = False
+        if src.q_locked is not None:
+            out["q_locked"] = list(src.q_locked)
         if src.kind == "file":
             out["robot"] = _portable_path(src.urdf_path)
+            relative = _cwd_relative(src.urdf_path)
+            if relative is not None and relative != out["robot"]:
+                out["robot_relative"] = relative
         elif src.kind == "xml":
             out["urdf_xml"] = src.urdf_xml
+        if src.kind in ("file", "xml"):
+            out["name"] = src.name
+            if src.package_dirs_given:
+                out["package_dirs"] = [str(Path(d).resolve()) for d in src.package_dirs]
+            if src.allow_paths:
+                out["allow_paths"] = list(src.allow_paths)
+            if not src.check_inertials:
+                out["check_inertials"] = False
+            if src.max_dof != DEFAULT_MAX_DOF:
+                out["max_dof"] = src.max_dof
         return out
 
     def __deepcopy__(self, memo) -> Robot:
@@ -1044,7 +1078,7 @@ def _build_geometry(model: pin.Model, xml: str, package_dirs: Sequence[str]):
 
 
 def _portable_path(path: str | None) -> str:
-    """A project robot's path as its short name; other paths relative to the cwd if inside."""
+    """A project robot's path as its short name; another path as an absolute path."""
     if path is None:
         return ""
     from rasmc._project_robots import project_robot_names, robot_path
@@ -1052,11 +1086,24 @@ def _portable_path(path: str | None) -> str:
     for name in project_robot_names():
         if Path(path).resolve() == robot_path(name).resolve():
             return name
-    p = Path(path).resolve()
+    return str(Path(path).resolve())
+
+
+def _cwd_relative(path: str | None) -> str | None:
+    """``path`` relative to the working directory if it lies inside it, else ``None``."""
+    if path is None:
+        return None
     try:
-        return str(p.relative_to(Path.cwd()))
+        return Path(path).resolve().relative_to(Path.cwd().resolve()).as_posix()
     except ValueError:
-        return str(p)
+        return None
+
+
+def _as_record(q: np.ndarray | None) -> tuple[float, ...] | None:
+    """A configuration as a tuple of floats for the record (``None`` stays ``None``)."""
+    if q is None:
+        return None
+    return tuple(float(x) for x in np.asarray(q, float).ravel())
 
 
 def _default_package_dirs(path: str | None) -> tuple[str, ...]:

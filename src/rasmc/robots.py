@@ -5,9 +5,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
+
 from rasmc._project_robots import PROJECT_ROBOTS as _PROJECT_ROBOTS
 from rasmc._project_robots import project_robot_names, robot_path
-from rasmc.exceptions import UnknownRobotError
+from rasmc.exceptions import UnknownRobotError, URDFNotFoundError
 from rasmc.robot import Robot, example_robot_names
 
 __all__ = ["load_robot", "project_robot_names", "robot_from_spec", "robot_path"]
@@ -36,12 +38,46 @@ def load_robot(spec: str | os.PathLike, **kwargs) -> Robot:
 
 
 def robot_from_spec(spec: dict) -> Robot:
-    """Rebuild a robot from :meth:`Robot.spec` (as saved in a result's scenario)."""
-    kwargs = {
+    """Rebuild a robot from :meth:`Robot.spec` (as saved in a result's scenario).
+
+    The loading options the spec records are passed on; a key it lacks (an older spec)
+    means the loader's default. A URDF file is looked for at its recorded absolute path,
+    then at ``"robot_relative"`` from the working directory (a copied or moved project).
+
+    Raises:
+        URDFNotFoundError: the URDF file is at neither place; the message names both.
+    """
+    kwargs: dict = {
         "locked_joints": tuple(spec.get("locked_joints", ())),
         "fix_base": bool(spec.get("fix_base", False)),
         "lock_grippers": bool(spec.get("lock_grippers", True)),
     }
+    if spec.get("q_locked") is not None:
+        kwargs["q_locked"] = np.asarray(spec["q_locked"], float)
+    urdf_options = {}  # only Robot.from_urdf takes these
+    for key in ("name", "package_dirs", "allow_paths", "check_inertials", "max_dof"):
+        if key in spec:
+            urdf_options[key] = spec[key]
     if spec.get("urdf_xml"):
-        return Robot.from_urdf(spec["urdf_xml"], **kwargs)
-    return load_robot(spec["robot"], **kwargs)
+        return Robot.from_urdf(spec["urdf_xml"], **kwargs, **urdf_options)
+    target = spec["robot"]
+    if isinstance(target, str) and target in _PROJECT_ROBOTS:
+        return load_robot(target, **kwargs, **urdf_options)
+    looks_like_path = isinstance(target, str) and (
+        os.sep in target or "/" in target or target.endswith((".urdf", ".xml"))
+    )
+    if looks_like_path:
+        if not Path(target).is_file() and spec.get("robot_relative"):
+            relative = Path(spec["robot_relative"])
+            if not relative.is_file():
+                error = URDFNotFoundError(target)
+                error.args = (
+                    f"URDF file not found: {target!r}, nor {spec['robot_relative']!r} from "
+                    f"the working directory {os.getcwd()!r}. Run from the folder the robot was "
+                    "recorded from, or load the URDF from its new place with "
+                    "rasmc.load_robot(path, ...).",
+                )
+                raise error
+            target = str(relative)
+        return Robot.from_urdf(target, **kwargs, **urdf_options)
+    return load_robot(target, **kwargs)
