@@ -251,19 +251,22 @@ def test_spec_keeps_the_posture_of_the_locked_joints():
     )
 
 
+def _stl():
+    """A small real STL file of example-robot-data (UR5's wrist collision mesh)."""
+    from pathlib import Path
+
+    from example_robot_data.utils import getModelPath
+
+    robots = Path(getModelPath("ur_description/urdf/ur5_robot.urdf"))
+    return robots / "ur_description" / "meshes" / "ur5" / "collision" / "wrist3.stl"
+
+
 @pytest.fixture
 def arm_project(tmp_path):
     """A project folder with a URDF that needs allow_paths and check_inertials=False."""
     import shutil
-    from pathlib import Path
 
-    import example_robot_data
-
-    stl = next(Path(example_robot_data.__file__).parent.rglob("*.stl"), None)
-    if stl is None:  # pragma: no cover - example-robot-data ships STL meshes
-        from example_robot_data.robots_loader import ROBOTS
-
-        stl = next(Path(ROBOTS["ur5"]().model_path).parent.rglob("*.stl"))
+    stl = _stl()
     project = tmp_path / "project"
     (project / "robots").mkdir(parents=True)
     (tmp_path / "shared_meshes").mkdir()
@@ -344,3 +347,81 @@ def test_spec_records_package_dirs_and_max_dof_given():
     assert spec["max_dof"] == 2 and spec["package_dirs"] == [str(__import__("pathlib").Path.cwd())]
     assert robot_from_spec(spec).source.max_dof == 2
     assert "package_dirs" not in rasmc.load_robot("two_link").spec()  # the default: not kept
+
+
+# ------------------------------------------------------------- relative mesh paths
+@pytest.fixture
+def mesh_layout(tmp_path):
+    """``root/myrobot/{urdf/arm.urdf, meshes/box.stl}`` and a mesh outside ``myrobot``."""
+    import shutil
+
+    root = tmp_path / "myrobot"
+    (root / "urdf").mkdir(parents=True)
+    (root / "meshes").mkdir()
+    shutil.copy(_stl(), root / "meshes" / "box.stl")
+    (tmp_path / "outside").mkdir()
+    shutil.copy(_stl(), tmp_path / "outside" / "box.stl")
+
+    def write(filename: str):
+        path = root / "urdf" / "arm.urdf"
+        path.write_text(
+            _arm(_POINT_OFF_AXIS).replace(
+                '<link name="l2">',
+                f'<link name="l2"><visual><geometry><mesh filename="{filename}"/></geometry>'
+                "</visual>",
+            )
+        )
+        return path
+
+    return root, write
+
+
+def _mesh_paths(robot):
+    from pathlib import Path
+
+    return [Path(g.meshPath) for g in robot.visual_model.geometryObjects]
+
+
+def test_a_relative_mesh_found_in_a_package_dir_loads(mesh_layout):
+    import warnings
+
+    root, write = mesh_layout
+    path = write("meshes/box.stl")  # not in urdf/, but in package_dirs[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = rasmc.Robot.from_urdf(path, package_dirs=[root])
+    assert _mesh_paths(robot) == [(root / "meshes" / "box.stl").resolve()]
+
+
+def test_a_climbing_relative_mesh_loads_when_its_folder_is_allowed(mesh_layout):
+    from rasmc.exceptions import MeshPathError
+
+    root, write = mesh_layout
+    path = write("../meshes/box.stl")
+    with pytest.raises(MeshPathError, match=r"'../meshes/box.stl' climbs above"):
+        rasmc.Robot.from_urdf(path, package_dirs=[root / "urdf"])
+    robot = rasmc.Robot.from_urdf(path, allow_paths=[root / "meshes"])
+    assert _mesh_paths(robot) == [(root / "meshes" / "box.stl").resolve()]
+
+
+@pytest.mark.parametrize(
+    "filename", ["../../outside/box.stl", "../meshes/../../outside/box.stl", "../../etc/passwd"]
+)
+def test_relative_meshes_outside_every_allowed_folder_are_still_refused(mesh_layout, filename):
+    from rasmc.exceptions import MeshPathError
+
+    root, write = mesh_layout
+    path = write(filename)
+    # allowed: the URDF's folder, root/meshes (allow_paths) and root (a package dir)
+    with pytest.raises(MeshPathError, match="climbs above"):
+        rasmc.Robot.from_urdf(path, package_dirs=[root], allow_paths=[root / "meshes"])
+
+
+def test_a_symlink_out_of_the_folder_a_relative_mesh_is_found_in_is_refused(mesh_layout):
+    from rasmc.exceptions import MeshPathError
+
+    root, write = mesh_layout
+    (root / "meshes" / "link.stl").symlink_to(root.parent / "outside" / "box.stl")
+    path = write("meshes/link.stl")
+    with pytest.raises(MeshPathError, match="leaves the folder"):
+        rasmc.Robot.from_urdf(path, package_dirs=[root])

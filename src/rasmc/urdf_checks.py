@@ -431,10 +431,11 @@ def resolve_meshes(
 
     A ``package://P/rest`` URI is looked up as ``D/P/rest`` for each ``D`` of
     ``package_dirs`` and must stay inside ``D/P``; a relative path is looked up in
-    ``urdf_dir`` (then in ``package_dirs``) and must stay inside the folder it is found
-    in; an absolute path or a ``file://`` URI must lie inside ``urdf_dir``, a package root
-    used by the URDF, or one of ``allow_paths``. Symbolic links are followed before the
-    check.
+    ``urdf_dir`` (then in each of ``package_dirs``) and must stay inside the folder it is
+    found in, or lie in one of ``allow_paths`` (so ``../meshes/a.stl`` loads when its
+    folder is allowed); an absolute path or a ``file://`` URI must lie inside ``urdf_dir``,
+    a package root used by the URDF, or one of ``allow_paths``. Symbolic links are
+    followed before the check.
 
     Args:
         root: The ``<robot>`` element (not modified).
@@ -457,7 +458,7 @@ def resolve_meshes(
     base = None if urdf_dir is None else Path(urdf_dir).resolve()
     extra = [Path(p).resolve() for p in allow_paths]
     used_roots: list[Path] = []
-    pending: list[tuple[ET.Element, ET.Element, str, Path | None, str]] = []
+    pending: list[tuple[ET.Element, ET.Element, str, Path | None, str, Path | None]] = []
     for link in root.findall("link"):
         lname = link.get("name", "?")
         for kind in ("visual", "collision"):
@@ -466,13 +467,13 @@ def resolve_meshes(
                 if mesh is None or mesh.get("filename") is None:
                     continue
                 uri = mesh.get("filename", "")
-                target, pkg_root = _locate(uri, lname, base, pkg_dirs)
+                target, pkg_root, own = _locate(uri, lname, base, pkg_dirs, extra)
                 if pkg_root is not None:
                     used_roots.append(pkg_root)
-                pending.append((link, el, uri, target, lname))
+                pending.append((link, el, uri, target, lname, own))
     allowed = ([base] if base is not None else []) + used_roots + extra
     missing: list[str] = []
-    for link, el, uri, target, lname in pending:
+    for link, el, uri, target, lname, own in pending:
         if target is None or not target.is_file():
             shown = uri if target is None else str(target)
             missing.append(shown)
@@ -486,7 +487,7 @@ def resolve_meshes(
             link.remove(el)
             continue
         real = target.resolve()
-        if not _inside(real, allowed):
+        if not _inside(real, allowed + ([own] if own is not None else [])):
             raise MeshPathError(
                 f"link {lname!r}: mesh {uri!r} resolves to {str(real)!r}, outside the URDF's "
                 "folder and its package roots; rasmc reads meshes only there. Move the mesh, "
@@ -501,9 +502,12 @@ def _copy(root: ET.Element) -> ET.Element:
 
 
 def _locate(
-    uri: str, link: str, base: Path | None, pkg_dirs: Sequence[Path]
-) -> tuple[Path | None, Path | None]:
-    """``(candidate file or None, package root or None)`` for a mesh URI."""
+    uri: str, link: str, base: Path | None, pkg_dirs: Sequence[Path], extra: Sequence[Path]
+) -> tuple[Path | None, Path | None, Path | None]:
+    """``(candidate file or None, package root or None, own folder or None)`` for a mesh URI.
+
+    The own folder is the one a relative path was found in (it may stay inside it).
+    """
     if uri.startswith("package://"):
         rest = uri[len("package://") :]
         package, _, sub = rest.partition("/")
@@ -529,10 +533,10 @@ def _locate(
                         f"link {link!r}: mesh {uri!r} leaves its package root "
                         f"{str(proot)!r}; a package:// path must stay inside its package."
                     )
-                return cand, proot
-        return (None, None) if first is None else (first[0], None)
+                return cand, proot, None
+        return (None, None, None) if first is None else (first[0], None, None)
     if uri.startswith("file://"):
-        return Path(uri[len("file://") :]), None
+        return Path(uri[len("file://") :]), None, None
     if "://" in uri:
         raise MeshPathError(
             f"link {link!r}: mesh {uri!r} uses an unsupported scheme; rasmc reads local files "
@@ -540,23 +544,28 @@ def _locate(
         )
     p = Path(uri)
     if p.is_absolute():
-        return p, None
-    if os.path.normpath(p).startswith(".."):
-        raise MeshPathError(
-            f"link {link!r}: mesh {uri!r} climbs above the URDF's folder; keep meshes inside "
-            "it, or give an absolute path and allow its folder with allow_paths=[...]."
-        )
+        return p, None, None
+    climbs = Path(os.path.normpath(p)).parts[:1] == ("..",)
     for d in ([base] if base is not None else []) + list(pkg_dirs):
         cand = d / p
         if cand.exists():
-            if not _inside(cand.resolve(), [d]):
-                raise MeshPathError(
-                    f"link {link!r}: mesh {uri!r} leaves the folder {str(d)!r} it is "
-                    "relative to; keep meshes inside the URDF's folder or allow their folder "
-                    "with allow_paths=[...]."
-                )
-            return cand, None
-    return (base / p if base is not None else p), None
+            real = cand.resolve()
+            if _inside(real, [d]) or _inside(real, extra):
+                return cand, None, d
+            if climbs:
+                break
+            raise MeshPathError(
+                f"link {link!r}: mesh {uri!r} leaves the folder {str(d)!r} it is "
+                "relative to; keep meshes inside the URDF's folder or allow their folder "
+                "with allow_paths=[...]."
+            )
+    if climbs:  # outside every allowed folder (found or not: nothing is read there)
+        raise MeshPathError(
+            f"link {link!r}: mesh {uri!r} climbs above the URDF's folder to a place outside "
+            "the allowed folders; keep meshes inside it, or allow the mesh's folder with "
+            "allow_paths=[...]."
+        )
+    return (base / p if base is not None else p), None, None
 
 
 # ------------------------------------------------------------------- stderr
