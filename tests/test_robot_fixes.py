@@ -425,3 +425,19 @@ def test_a_symlink_out_of_the_folder_a_relative_mesh_is_found_in_is_refused(mesh
     path = write("meshes/link.stl")
     with pytest.raises(MeshPathError, match="leaves the folder"):
         rasmc.Robot.from_urdf(path, package_dirs=[root])
+
+
+def test_an_example_robot_with_massless_free_fingers_is_refused_unless_asked():
+    import warnings
+
+    from rasmc.exceptions import InertialError
+
+    fingers = ["bravo_finger1_joint", "bravo_finger2_joint"]
+    with pytest.raises(InertialError, match=r"bravo_finger1_joint.*bravo_finger1_link"):
+        rasmc.load_robot("bravo7_gripper", lock_grippers=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the default locks them, with a notice
+        assert rasmc.load_robot("bravo7_gripper").locked_joint_names == fingers
+    loose = rasmc.load_robot("bravo7_gripper", lock_grippers=False, check_inertials=False)
+    assert loose.nv == 8
+    assert _rebuilt(loose).nv == 8  # check_inertials=False is in the spec

@@ -179,19 +179,24 @@ class Robot:
             fix_base: Accept a URDF whose root is a floating joint by locking it.
             name: Name of the robot. Default: the URDF's ``<robot name>``.
             check_inertials: Refuse physically impossible inertials (see
-                :func:`rasmc.urdf_checks.check_inertial`). ``False`` skips that check.
+                :func:`rasmc.urdf_checks.check_inertial`) and a mass matrix ``M(q)`` that
+                is singular at every posture tried (a joint that moves no mass).
+                ``False`` skips both checks.
             allow_paths: Folders, besides the URDF's folder and the package roots of its
                 ``package://`` URIs, from which mesh files may be read.
             max_dof: Refuse a model with more degrees of freedom (``None``: no bound).
             lock_grippers: Lock the gripper and finger joints (:func:`gripper_joints`) at
                 the reference posture, with a one-line :class:`GripperLockedNotice`.
-                ``False`` keeps them.
+                ``False`` keeps them. A ``<mimic>`` joint that stays free is not coupled to
+                the joint it mimics: a :class:`MimicJointWarning` names it.
 
         Raises:
             URDFNotFoundError: ``source`` is a path that does not exist.
             MalformedURDFError: the text is not well-formed URDF; the message names the
                 link or joint at fault (or quotes urdfdom's own diagnosis).
-            InertialError: a link's inertial is physically impossible.
+            InertialError: a link's inertial is physically impossible, or a joint moves
+                no inertia (its links have no mass, or a revolute joint's mass is all on its
+                axis), so that ``M(q)`` is singular; the message names the joints and links.
             MeshPathError: a mesh path leaves the allowed folders.
             ModelTooLargeError: the model has more than ``max_dof`` degrees of freedom.
             NoMovableJointError: the URDF has no revolute, continuous or prismatic joint.
@@ -274,6 +279,7 @@ class Robot:
         q_locked: np.ndarray | None = None,
         fix_base: bool = False,
         lock_grippers: bool = True,
+        check_inertials: bool = True,
     ) -> Robot:
         """Load a robot shipped by ``example-robot-data`` (e.g. ``"ur5"``, ``"panda"``).
 
@@ -283,11 +289,15 @@ class Robot:
         reads one URDF (and an SRDF) the way the package's base loader does, its steps are
         taken here without reading the meshes; :attr:`visual_model` and
         :attr:`collision_model` come from the package's loader on first use.
+        ``check_inertials=False`` skips the check that ``M(q)`` is regular.
 
         Raises:
             UnknownRobotError: ``name`` is not one of :func:`example_robot_names`; the
                 message lists them.
             FloatingBaseError: the robot is mobile and ``fix_base`` is false.
+            InertialError: a free joint moves no inertia, so ``M(q)`` is singular (e.g.
+                the massless hand joints of ``romeo``, or ``bravo7_gripper``'s fingers with
+                ``lock_grippers=False``); lock those joints with ``locked_joints``.
         """
         from example_robot_data.robots_loader import ROBOTS
 
@@ -313,6 +323,7 @@ class Robot:
             tuple(locked_joints),
             fix_base,
             lock_grippers,
+            check_inertials=check_inertials,
             q_locked=_as_record(q_locked),
         )
         return cls._finish(
@@ -754,14 +765,14 @@ class Robot:
                 out["robot_relative"] = relative
         elif src.kind == "xml":
             out["urdf_xml"] = src.urdf_xml
+        if not src.check_inertials:
+            out["check_inertials"] = False
         if src.kind in ("file", "xml"):
             out["name"] = src.name
             if src.package_dirs_given:
                 out["package_dirs"] = [str(Path(d).resolve()) for d in src.package_dirs]
             if src.allow_paths:
                 out["allow_paths"] = list(src.allow_paths)
-            if not src.check_inertials:
-                out["check_inertials"] = False
             if src.max_dof != DEFAULT_MAX_DOF:
                 out["max_dof"] = src.max_dof
         return out

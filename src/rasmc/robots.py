@@ -54,8 +54,10 @@ def robot_from_spec(spec: dict) -> Robot:
     }
     if spec.get("q_locked") is not None:
         kwargs["q_locked"] = np.asarray(spec["q_locked"], float)
+    if "check_inertials" in spec:
+        kwargs["check_inertials"] = bool(spec["check_inertials"])
     urdf_options = {}  # only Robot.from_urdf takes these
-    for key in ("name", "package_dirs", "allow_paths", "check_inertials", "max_dof"):
+    for key in ("name", "package_dirs", "allow_paths", "max_dof"):
         if key in spec:
             urdf_options[key] = spec[key]
     if spec.get("urdf_xml"):
