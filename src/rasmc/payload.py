@@ -215,7 +215,7 @@ def _frame_in_joint(robot: Robot, payload: Payload) -> tuple[int, pin.SE3]:
 
 def _renamed(robot: Robot, name: str) -> Robot:
     lazy = robot._lazy_geometry  # meshes not read yet: the new robot reads them when asked
-    return Robot(
+    out = Robot(
         robot.model,
         None if lazy is not None else robot.visual_model,
         None if lazy is not None else robot.collision_model,
@@ -224,6 +224,9 @@ def _renamed(robot: Robot, name: str) -> Robot:
         q_reference=robot.q_reference,
         _geometry=lazy,
     )
+    out.locked_joint_names = list(robot.locked_joint_names)
+    out.payloads = tuple(robot.payloads)
+    return out
 
 
 def attach_payload(robot: Robot, payload: Payload, *, name: str | None = None) -> Robot:
@@ -280,7 +283,14 @@ def detach_payload(robot: Robot, payload: Payload, *, name: str | None = None) -
     else:
         new = pin.Inertia.FromDynamicParameters(params)
         eig = np.linalg.eigvalsh(np.asarray(new.inertia))
-        if eig[0] < -1e-9 * max(eig[-1], 1e-12):
+        # Round-off of the subtraction scales with the inertias subtracted (about the joint
+        # frame's origin), not with the remainder: a point mass leaves ~0 eigenvalues.
+        size = max(
+            float(np.max(np.abs(np.asarray(body.toDynamicParameters())[4:]))),
+            float(np.max(np.abs(np.asarray(moved.toDynamicParameters())[4:]))),
+            1e-12,
+        )
+        if eig[0] < -INERTIA_TOLERANCE * size:
             raise ConfigurationError(
                 f"Cannot detach {payload!r} from {robot.name!r}: the remaining inertia of "
                 f"{robot.body_name(joint)!r} would not be positive semidefinite ({eig.tolist()})."

@@ -31,6 +31,7 @@ import pinocchio as pin
 from rasmc._validation import as_vector
 from rasmc.exceptions import (
     FloatingBaseError,
+    InertialError,
     MalformedURDFError,
     NoMovableJointError,
     RobotLoadError,
@@ -48,11 +49,21 @@ from rasmc.urdf_checks import (
     urdfdom_diagnosis,
 )
 
-__all__ = ["GripperLockedNotice", "Robot", "example_robot_names", "gripper_joints"]
+__all__ = [
+    "GripperLockedNotice",
+    "MimicJointWarning",
+    "Robot",
+    "example_robot_names",
+    "gripper_joints",
+]
 
 
 class GripperLockedNotice(UserWarning):
     """Notice that gripper joints were locked by default (filter it to silence it)."""
+
+
+class MimicJointWarning(UserWarning):
+    """A URDF ``<mimic>`` joint stays free: rasmc simulates it as an independent joint."""
 
 
 _FLOATING_JOINTS = ("JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical")
@@ -79,6 +90,10 @@ class _Source:
     fix_base: bool = False
     lock_grippers: bool = True
     allow_paths: tuple[str, ...] = ()  # further mesh folders (rasmc.viz reads only these)
+    check_inertials: bool = True
+    q_locked: tuple[float, ...] | None = None  # as given (full model before locking)
+    max_dof: int | None = DEFAULT_MAX_DOF
+    package_dirs_given: bool = False  # package_dirs given by the caller (not the default)
 
 
 class Robot:
@@ -132,6 +147,8 @@ class Robot:
         self.link_names: list[str] = [self.body_name(j) for j in self._joint_ids]
         #: Joints of the URDF locked when loading (given, or grippers locked by default).
         self.locked_joint_names: list[str] = []
+        #: Payloads carried (set by :func:`rasmc.payload.attach_payload`), for the record.
+        self.payloads: tuple = ()
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -162,19 +179,24 @@ class Robot:
             fix_base: Accept a URDF whose root is a floating joint by locking it.
             name: Name of the robot. Default: the URDF's ``<robot name>``.
             check_inertials: Refuse physically impossible inertials (see
-                :func:`rasmc.urdf_checks.check_inertial`). ``False`` skips that check.
+                :func:`rasmc.urdf_checks.check_inertial`) and a mass matrix ``M(q)`` that
+                is singular at every posture tried (a joint that moves no mass).
+                ``False`` skips both checks.
             allow_paths: Folders, besides the URDF's folder and the package roots of its
                 ``package://`` URIs, from which mesh files may be read.
             max_dof: Refuse a model with more degrees of freedom (``None``: no bound).
             lock_grippers: Lock the gripper and finger joints (:func:`gripper_joints`) at
                 the reference posture, with a one-line :class:`GripperLockedNotice`.
-                ``False`` keeps them.
+                ``False`` keeps them. A ``<mimic>`` joint that stays free is not coupled to
+                the joint it mimics: a :class:`MimicJointWarning` names it.
 
         Raises:
             URDFNotFoundError: ``source`` is a path that does not exist.
             MalformedURDFError: the text is not well-formed URDF; the message names the
                 link or joint at fault (or quotes urdfdom's own diagnosis).
-            InertialError: a link's inertial is physically impossible.
+            InertialError: a link's inertial is physically impossible, or a joint moves
+                no inertia (its links have no mass, or a revolute joint's mass is all on its
+                axis), so that ``M(q)`` is singular; the message names the joints and links.
             MeshPathError: a mesh path leaves the allowed folders.
             ModelTooLargeError: the model has more than ``max_dof`` degrees of freedom.
             NoMovableJointError: the URDF has no revolute, continuous or prismatic joint.
@@ -191,6 +213,7 @@ class Robot:
                 f"The URDF's root element is <{root.tag}>; a URDF must have a <robot> root element."
             )
         robot_name = name or root.get("name") or (Path(path).stem if path else "robot")
+        package_dirs_given = package_dirs is not None
         if package_dirs is None:
             package_dirs = _default_package_dirs(path)
         package_dirs = tuple(str(p) for p in package_dirs)
@@ -223,13 +246,17 @@ class Robot:
         src = _Source(
             "file" if path else "xml",
             robot_name,
-            path,
+            None if path is None else str(Path(path).resolve()),
             xml,
             package_dirs,
             tuple(locked_joints),
             fix_base,
             lock_grippers,
             allow_paths=tuple(str(Path(p).resolve()) for p in allow_paths),
+            check_inertials=check_inertials,
+            q_locked=_as_record(q_locked),
+            max_dof=max_dof,
+            package_dirs_given=package_dirs_given,
         )
         return cls._finish(
             model,
@@ -252,6 +279,7 @@ class Robot:
         q_locked: np.ndarray | None = None,
         fix_base: bool = False,
         lock_grippers: bool = True,
+        check_inertials: bool = True,
     ) -> Robot:
         """Load a robot shipped by ``example-robot-data`` (e.g. ``"ur5"``, ``"panda"``).
 
@@ -261,11 +289,15 @@ class Robot:
         reads one URDF (and an SRDF) the way the package's base loader does, its steps are
         taken here without reading the meshes; :attr:`visual_model` and
         :attr:`collision_model` come from the package's loader on first use.
+        ``check_inertials=False`` skips the check that ``M(q)`` is regular.
 
         Raises:
             UnknownRobotError: ``name`` is not one of :func:`example_robot_names`; the
                 message lists them.
             FloatingBaseError: the robot is mobile and ``fix_base`` is false.
+            InertialError: a free joint moves no inertia, so ``M(q)`` is singular (e.g.
+                the massless hand joints of ``romeo``, or ``bravo7_gripper``'s fingers with
+                ``lock_grippers=False``); lock those joints with ``locked_joints``.
         """
         from example_robot_data.robots_loader import ROBOTS
 
@@ -291,6 +323,8 @@ class Robot:
             tuple(locked_joints),
             fix_base,
             lock_grippers,
+            check_inertials=check_inertials,
+            q_locked=_as_record(q_locked),
         )
         return cls._finish(
             model,
@@ -427,6 +461,9 @@ class Robot:
             _geometry=lazy,
         )
         robot.locked_joint_names = list(locked_joints)
+        if source is None or source.check_inertials:
+            _check_mass_matrix(robot)
+        _warn_free_mimic_joints(robot)
         return robot
 
     # ------------------------------------------------------------------- properties
@@ -619,13 +656,17 @@ class Robot:
 
     # ------------------------------------------------------------------- editing
     def copy(self) -> Robot:
-        """A deep copy: its model can be edited without touching this one."""
+        """A deep copy: its model can be edited without touching this one.
+
+        The record of how it was built is kept: :attr:`locked_joint_names` and
+        :attr:`payloads` (the inertias of a copy carry the payloads too).
+        """
         if self._lazy_geometry is not None:  # not read yet: the copy reads its own
             visual, collision = None, None
         else:
             visual = None if self._visual_model is None else self._visual_model.copy()
             collision = None if self._collision_model is None else self._collision_model.copy()
-        return Robot(
+        out = Robot(
             self.model.copy(),
             visual,
             collision,
@@ -634,6 +675,9 @@ class Robot:
             q_reference=self.q_reference,
             _geometry=self._lazy_geometry,
         )
+        out.locked_joint_names = list(self.locked_joint_names)
+        out.payloads = tuple(getattr(self, "payloads", ()))
+        return out
 
     def with_friction(self, damping=None, friction=None) -> Robot:
         """A copy with other viscous (``damping``) and/or Coulomb (``friction``) coefficients."""
@@ -686,10 +730,21 @@ class Robot:
         return np.where(limited, 0.5 * (np.where(limited, lo, 0) + np.where(limited, hi, 0)), ref)
 
     def spec(self) -> dict:
-        """A JSON-serialisable description from which :func:`rasmc.load_robot` rebuilds it.
+        """A JSON-serialisable description from which :func:`rasmc.robot_from_spec` rebuilds it.
 
-        ``{"robot": name_or_path, "locked_joints": [...], "fix_base": bool}``; a robot built
-        from an XML string carries the XML itself under ``"urdf_xml"``.
+        ``{"robot": name_or_path, "locked_joints": [...], "fix_base": bool}`` and, when they
+        were given, the other loading options: ``"q_locked"`` (the posture of the locked
+        joints, a list of ``nq`` numbers of the model before locking), ``"lock_grippers"``,
+        ``"name"``, ``"package_dirs"``, ``"allow_paths"``, ``"check_inertials"`` and
+        ``"max_dof"``. A missing key means the loader's default, so older specs still load.
+
+        A robot built from an XML string carries the XML itself under ``"urdf_xml"``. A
+        robot shipped in ``robots/`` is recorded by its short name. Another URDF file is
+        recorded by its absolute path (``"robot"``), which finds it from any working
+        directory, and, when the file lies inside the working directory, also by its path
+        relative to it (``"robot_relative"``), which finds it in a copy of the project at
+        another place (a result folder moved to another machine, run from the project's
+        top). Folders (``package_dirs``, ``allow_paths``) are recorded as absolute paths.
         """
         src = self.source
         if src is None:
@@ -701,10 +756,25 @@ class Robot:
         }
         if not src.lock_grippers:
             out["lock_grippers"] = False
+        if src.q_locked is not None:
+            out["q_locked"] = list(src.q_locked)
         if src.kind == "file":
             out["robot"] = _portable_path(src.urdf_path)
+            relative = _cwd_relative(src.urdf_path)
+            if relative is not None and relative != out["robot"]:
+                out["robot_relative"] = relative
         elif src.kind == "xml":
             out["urdf_xml"] = src.urdf_xml
+        if not src.check_inertials:
+            out["check_inertials"] = False
+        if src.kind in ("file", "xml"):
+            out["name"] = src.name
+            if src.package_dirs_given:
+                out["package_dirs"] = [str(Path(d).resolve()) for d in src.package_dirs]
+            if src.allow_paths:
+                out["allow_paths"] = list(src.allow_paths)
+            if src.max_dof != DEFAULT_MAX_DOF:
+                out["max_dof"] = src.max_dof
         return out
 
     def __deepcopy__(self, memo) -> Robot:
@@ -726,6 +796,105 @@ class Robot:
         if x.shape != (n,):
             raise ShapeError(f"{what} has shape {x.shape}; {self.name!r} needs shape ({n},).")
         return x
+
+
+#: ``M(q)`` is taken as singular below this fraction of its largest diagonal entry or
+#: eigenvalue. Real arms are far above it (the least of example-robot-data: ~1e-7).
+_SINGULAR_M = 1e-12
+
+
+def _check_mass_matrix(robot: Robot) -> None:
+    """Refuse a robot whose ``M(q)`` is singular at every posture tried (a massless subtree).
+
+    The postures are the reference one and two seeded random ones: a joint whose subtree
+    has no mass (prismatic), or no inertia about the joint's axis (revolute: no mass, or
+    all of it on the axis), has a zero diagonal entry of ``M`` at each of them. A singular
+    ``M`` with a positive diagonal (e.g. two coaxial joints with no mass between them) is
+    refused too, naming the joints of its null direction. A posture where the arm alone is
+    singular (coaxial joints at one angle) is not refused, since other postures are fine.
+    """
+    rng = np.random.default_rng(0)
+    postures = [robot.q_reference] + [robot.random_configuration(rng) for _ in range(2)]
+    zero = np.ones(robot.nv, bool)
+    singular, null = True, np.zeros(robot.nv)
+    for q in postures:
+        M = robot.mass_matrix(q)
+        if not np.all(np.isfinite(M)):
+            return  # a non-finite inertial: check_urdf's business, not this check's
+        diag = np.diag(M)
+        zero &= diag <= _SINGULAR_M * max(float(diag.max()), 0.0)
+        w, V = np.linalg.eigh(M)
+        if w[0] > _SINGULAR_M * max(float(w[-1]), 0.0):
+            singular = False
+        else:
+            null = np.maximum(null, np.abs(V[:, 0]))
+    if not zero.any() and not singular:
+        return
+    dofs = np.flatnonzero(zero) if zero.any() else np.flatnonzero(null > 0.1)
+    model = robot.model
+    joints = [
+        j
+        for j in robot._joint_ids
+        if any(model.idx_vs[j] <= d < model.idx_vs[j] + model.nvs[j] for d in dofs)
+    ]
+    names = [model.names[j] for j in joints]
+    links = []
+    for j in joints:
+        for f in model.frames:
+            if (
+                f.type == pin.FrameType.BODY
+                and f.parentJoint in model.subtrees[j]
+                and f.name not in links
+            ):
+                links.append(f.name)
+    if zero.any():
+        what = (
+            f"the joints {names} move no inertia: their diagonal entries of M(q) are zero, "
+            f"because the links they carry, {links}, have no mass (or, for a revolute joint, "
+            "all of it on the joint's axis)"
+        )
+    else:
+        what = (
+            f"the joints {names} move the same inertia in the same way (e.g. coaxial joints "
+            f"with no mass between them; links carried: {links})"
+        )
+    raise InertialError(
+        f"{robot.name!r}: {what}, so M(q) is singular at every posture tried and the "
+        "forward dynamics and the controllers' designs cannot be computed. Give these links "
+        f"an <inertial> (mass and inertia), lock the joints with locked_joints={names}, or "
+        "add armature (rotor inertia) to them: load with check_inertials=False and set "
+        "robot.model.armature."
+    )
+
+
+def _warn_free_mimic_joints(robot: Robot) -> None:
+    """Warn about the URDF's ``<mimic>`` joints that were not locked (they are not coupled)."""
+    xml = robot.source.urdf_xml if robot.source is not None else ""
+    if "mimic" not in xml:
+        return
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:  # an example robot's file that Pinocchio read but ET does not
+        return
+    names, free = [], []
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is None or joint.get("name") not in robot.joint_names:
+            continue
+        names.append(joint.get("name"))
+        free.append(
+            f"{names[-1]!r} mimics {mimic.get('joint')!r} (multiplier "
+            f"{mimic.get('multiplier', '1')}, offset {mimic.get('offset', '0')})"
+        )
+    if free:
+        warnings.warn(
+            f"rasmc: {robot.name!r}: joint {'; joint '.join(free)} in the URDF. rasmc does not "
+            "couple mimic joints: each is simulated as an independent actuated joint (its own "
+            f"torque and control channel). Lock it with locked_joints={names} to hold it "
+            "fixed instead.",
+            MimicJointWarning,
+            stacklevel=5,
+        )
 
 
 def _is_gripper_name(name: str) -> bool:
@@ -920,7 +1089,7 @@ def _build_geometry(model: pin.Model, xml: str, package_dirs: Sequence[str]):
 
 
 def _portable_path(path: str | None) -> str:
-    """A project robot's path as its short name; other paths relative to the cwd if inside."""
+    """A project robot's path as its short name; another path as an absolute path."""
     if path is None:
         return ""
     from rasmc._project_robots import project_robot_names, robot_path
@@ -928,11 +1097,24 @@ def _portable_path(path: str | None) -> str:
     for name in project_robot_names():
         if Path(path).resolve() == robot_path(name).resolve():
             return name
-    p = Path(path).resolve()
+    return str(Path(path).resolve())
+
+
+def _cwd_relative(path: str | None) -> str | None:
+    """``path`` relative to the working directory if it lies inside it, else ``None``."""
+    if path is None:
+        return None
     try:
-        return str(p.relative_to(Path.cwd()))
+        return Path(path).resolve().relative_to(Path.cwd().resolve()).as_posix()
     except ValueError:
-        return str(p)
+        return None
+
+
+def _as_record(q: np.ndarray | None) -> tuple[float, ...] | None:
+    """A configuration as a tuple of floats for the record (``None`` stays ``None``)."""
+    if q is None:
+        return None
+    return tuple(float(x) for x in np.asarray(q, float).ravel())
 
 
 def _default_package_dirs(path: str | None) -> tuple[str, ...]:
