@@ -301,6 +301,45 @@ class AssetGuard:
             text = _rewrite_init_from(text, replaced)
         return text, resources
 
+    def collada_without_images(self, path: Path, text: str) -> str:
+        """The Collada ``text`` of ``path`` for a mesh drawn in a given colour.
+
+        The colour replaces the file's materials, so no image is read: every image
+        reference but an inline ``data:`` URI is replaced by :data:`PLACEHOLDER_IMAGE`
+        itself (the browser's Collada loader would otherwise fetch it), and each one
+        outside the allowed folders is left out with an :class:`AssetPathWarning`, as in
+        :meth:`collada`. The path never reaches the page.
+        """
+        replaced: dict[str, str] = {}
+        for name in _collada_image_names(text):
+            if name.startswith("data:"):
+                continue
+            what = f"image {name!r} named by {str(path)!r}"
+            self._locate(name, path, what)  # warns about (and records) one outside
+            replaced[name] = PLACEHOLDER_IMAGE
+        return _rewrite_init_from(text, replaced) if replaced else text
+
+    def obj_without_materials(self, path: Path, text: str) -> str:
+        """The OBJ ``text`` of ``path`` for a mesh drawn in a given colour.
+
+        No material file is read: each ``mtllib`` line is removed from the text (its file
+        names would reach the page), and each file outside the allowed folders is left out
+        with an :class:`AssetPathWarning`, as in :meth:`obj`.
+        """
+        lines = text.split("\n")
+        for k, line in enumerate(lines):
+            words = line.split()
+            if not words or words[0] != "mtllib":
+                continue
+            for name in words[1:]:
+                real = (path.parent / unquote(name)).resolve()
+                if not _inside(real, self.roots):
+                    reason = f"it resolves to {str(real)!r}, outside the allowed folders"
+                    what = f"material file {name!r} named by {str(path)!r}"
+                    self._leave_out(name, reason, what, outside=True)
+            lines[k] = "# mtllib left out by rasmc"
+        return "\n".join(lines)
+
     # --------------------------------------------------------- OBJ materials
     def obj(self, path: Path, text: str) -> tuple[str, str | None, dict[str, str]]:
         """The OBJ ``text`` of ``path``, its material library and the images that names.
@@ -375,8 +414,11 @@ class AssetGuard:
                 lines[k] = f"{key} {stand_ins[url]}"
         return "\n".join(lines), found
 
-    def _image(self, name: str, referrer: Path) -> str | None:
-        what = f"image {name!r} named by {str(referrer)!r}"
+    def _locate(self, name: str, referrer: Path, what: str) -> Path | None:
+        """The resolved file of an image reference inside the allowed folders, else None.
+
+        A reference that is not a local file or lies outside is left out (warned).
+        """
         ref = name[len("file://") :] if name.startswith("file://") else name
         if "://" in ref:
             self._leave_out(name, "it is not a local file", what, outside=True)
@@ -387,6 +429,13 @@ class AssetGuard:
         if not _inside(real, self.roots):
             reason = f"it resolves to {str(real)!r}, outside the allowed folders"
             self._leave_out(name, reason, what, outside=True)
+            return None
+        return real
+
+    def _image(self, name: str, referrer: Path) -> str | None:
+        what = f"image {name!r} named by {str(referrer)!r}"
+        real = self._locate(name, referrer, what)
+        if real is None:
             return None
         mime = IMAGE_MIME.get(real.suffix.lower())
         if mime is None:

@@ -238,7 +238,9 @@ class _SceneBuilder:
         A Collada or OBJ file keeps its own materials unless the URDF gives one (or a
         colour is imposed, as for the ghost); then it reads only the images (and, for
         OBJ, the ``mtllib`` files) inside the allowed folders (:meth:`AssetGuard.collada`,
-        :meth:`AssetGuard.obj`). With the URDF's colour, no file but the mesh is read.
+        :meth:`AssetGuard.obj`). With the URDF's colour, no file but the mesh is read, and
+        the image and material file names are taken out of the text
+        (:meth:`AssetGuard.collada_without_images`, :meth:`AssetGuard.obj_without_materials`).
         """
         suffix = path.suffix.lower()
         scale = np.diag([*np.asarray(obj.meshScale, float).ravel()[:3], 1.0])
@@ -251,12 +253,15 @@ class _SceneBuilder:
                 text, resources = self.guard.collada(path, text)
                 shape = self.FileObject(text, resources, scale)
             else:
+                text = self.guard.collada_without_images(path, text)
                 shape = self.Shape(self.MeshFileGeometry(text, "dae"), material, scale)
         elif suffix == ".obj":
             text = path.read_text(errors="replace")
             library = None
             if own_materials:
                 text, library, resources = self.guard.obj(path, text)
+            else:
+                text = self.guard.obj_without_materials(path, text)
             if library is not None:
                 shape = self.FileObject(text, resources, scale, "obj", library)
             else:
