@@ -8,6 +8,7 @@ the network) and replays the motion in any browser. Its URL can carry a time:
 from __future__ import annotations
 
 import html as _html
+import json
 import os
 import re
 import warnings
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from rasmc.viz.assets import ExportedHTML
 from rasmc.viz.motion import DEFAULT_FPS, _check_trajectory, _positive
+from rasmc.viz.scene import CameraView
 from rasmc.viz.viewer import Viewer
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -28,10 +30,15 @@ __all__ = ["export_html"]
 # the scene commands as the viewer handles them; once all are in, it (re)starts the
 # animation from t = 0, or, if the URL ends with ``#t=SECONDS``, pauses it at that time.
 # ``window.rasmc`` then offers seek(t) / play() / pause() and the animation's duration.
+# It also frames the robot: meshcat's orbit controls turn about the world origin and the
+# Python API cannot move that centre, so the page sets it to the centre of the robot's
+# bounding box and backs the camera off until the bounding sphere fits the view (the
+# narrower of its two angles, for the page's aspect ratio).
 _HOOK_JS = """<script>
 (function () {
   "use strict";
   var expected = %(expected)d;
+  var view = %(view)s;
   var handled = 0;
   var proto = MeshCat.Viewer.prototype;
   var handle = proto.handle_command_bytearray;
@@ -62,7 +69,23 @@ _HOOK_JS = """<script>
       seek(viewer, t);
     }
   }
+  function frame(viewer) {
+    var camera = viewer.camera, controls = viewer.controls;
+    if (view === null || !camera || !camera.isPerspectiveCamera || !controls) { return; }
+    var half = camera.fov * Math.PI / 360;
+    half = Math.min(half, Math.atan(camera.aspect * Math.tan(half)));
+    var d = view.radius / Math.sin(half);
+    var t = view.target, u = view.direction;
+    // The camera's frame is three.js's y-up world: (x, y, z) is (x, z, -y) there.
+    controls.target.set(t[0], t[2], -t[1]);
+    camera.position.set(t[0] + d * u[0], t[2] + d * u[2], -(t[1] + d * u[1]));
+    camera.far = Math.max(camera.far, 4 * d);
+    camera.updateProjectionMatrix();
+    controls.update();
+    viewer.set_dirty();
+  }
   function ready(viewer) {
+    frame(viewer);
     start(viewer);
     window.addEventListener("hashchange", function () { start(viewer); });
     window.rasmc = {
@@ -79,8 +102,8 @@ _HOOK_JS = """<script>
 """
 
 
-def _add_replay_hook(page: str, title: str) -> str:
-    """Insert :data:`_HOOK_JS` (seek by ``#t=``) before meshcat's scene commands."""
+def _add_replay_hook(page: str, title: str, view: CameraView | None = None) -> str:
+    """Insert :data:`_HOOK_JS` (seek by ``#t=``, frame ``view``) before the scene commands."""
     match = re.search(r"<script>\s*var viewer = new MeshCat\.Viewer", page)
     if match is None:
         warnings.warn(
@@ -91,7 +114,16 @@ def _add_replay_hook(page: str, title: str) -> str:
         )
         return page
     expected = page.count('fetch("data:', match.start())
-    hook = _HOOK_JS % {"expected": expected}
+    camera = "null"
+    if view is not None:
+        camera = json.dumps(
+            {
+                "target": [float(x) for x in view.target],
+                "direction": [float(x) for x in view.direction],
+                "radius": float(view.radius),
+            }
+        )
+    hook = _HOOK_JS % {"expected": expected, "view": camera}
     page = page[: match.start()] + hook + page[match.start() :]
     return page.replace("<title>MeshCat</title>", f"<title>{_html.escape(title)}</title>", 1)
 
@@ -116,7 +148,8 @@ def export_html(
     track, per moving geometry of the actual robot and of the ghost). It plays when
     opened, from a local file, without any server or network access; the viewer's
     "Animations" controls pause and scrub it; ``file.html#t=1.5`` opens it paused at 1.5 s
-    after ``t[0]``.
+    after ``t[0]``. The camera turns about the centre of the box around the robot over the
+    motion, far enough that the box's circumscribed sphere fits the page's view.
 
     The size grows with ``duration × fps × moving parts`` (about 100 bytes per part and
     keyframe) on top of the meshes and meshcat's script (~0.9 MB).
@@ -163,7 +196,8 @@ def export_html(
         viewer.animate(t, q, qd, fps=fps, play=True, repetitions=repetitions)
         page = viewer.static_html()
         summary = viewer.embedded
-    page = _add_replay_hook(page, f"{robot.name} (rasmc)")
+        view = viewer.camera
+    page = _add_replay_hook(page, f"{robot.name} (rasmc)", view)
     out.parent.mkdir(parents=True, exist_ok=True)
     data = page.encode("utf-8")
     out.write_bytes(data)

@@ -355,6 +355,7 @@ class _Kinematics:
         self.frame_id = robot.frame_id(frame)
         self.geom_model = robot.visual_model if robot.visual_model is not None else None
         self.geom_data = None if self.geom_model is None else pin.GeometryData(self.geom_model)
+        self._corners: list[np.ndarray | None] | None = None
 
     def placements(self, q: np.ndarray) -> list[np.ndarray]:
         """Homogeneous transforms ``(4, 4)`` of every visual geometry at ``q``."""
@@ -381,18 +382,101 @@ class _Kinematics:
             pts.append(pin.updateFramePlacement(self.model, self.data, self.frame_id).translation)
         return np.array(pts).T
 
+    def extent_points(self, qs: np.ndarray) -> np.ndarray:
+        """Points ``(3, M)`` [m] whose bounding box holds the robot over ``qs`` ``(N, nq)``.
 
-def _camera_position(points: np.ndarray) -> np.ndarray:
-    """A world camera position [m] that frames ``points`` ``(3, M)`` seen from the origin.
+        The joint origins, the end-effector and the corners of every visual geometry's
+        local bounding box, placed at each configuration.
+        """
+        pts = [self.key_points(qs)]
+        corners = self._local_corners()
+        if corners:
+            for q in qs:
+                for k, m in enumerate(self.placements(q)):
+                    if corners[k] is not None:
+                        pts.append(m[:3, :3] @ corners[k] + m[:3, 3:4])
+        return np.hstack(pts)
 
-    meshcat 0.3.2 orbits around the world origin, so the camera looks there. A planar arm is
-    seen square-on (along the normal of its plane); any other arm from an oblique view.
+    def _local_corners(self) -> list[np.ndarray | None]:
+        """The 8 corners ``(3, 8)`` of each visual geometry's local bounding box (or None)."""
+        if self.geom_model is None:
+            return []
+        if self._corners is None:
+            self._corners = []
+            for obj in self.geom_model.geometryObjects:
+                try:
+                    obj.geometry.computeLocalAABB()
+                    box = obj.geometry.aabb_local
+                    lo, hi = np.asarray(box.min_, float), np.asarray(box.max_, float)
+                except (AttributeError, RuntimeError):
+                    self._corners.append(None)
+                    continue
+                if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
+                    self._corners.append(None)
+                    continue
+                idx = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)]).T
+                self._corners.append(np.where(idx == 0, lo[:, None], hi[:, None]))
+        return self._corners
+
+
+#: Vertical field of view of meshcat's default camera [deg] (a three.js PerspectiveCamera).
+CAMERA_FOV = 75.0
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """A camera that frames a set of points: it looks at ``target`` from ``direction``.
+
+    Every point lies in the sphere of ``radius`` about ``target``; a camera at
+    :meth:`distance` sees the whole sphere, whatever way it turns about the target.
+    World coordinates [m] (z up).
     """
-    pts = np.asarray(points, float)
-    radius = max(float(np.max(np.linalg.norm(pts, axis=0))), 0.3) if pts.size else 1.0
+
+    target: np.ndarray  #: the point looked at (the orbit centre)
+    direction: np.ndarray  #: unit vector from the target to the camera
+    radius: float  #: radius of the bounding sphere about ``target`` [m]
+
+    def distance(self, fov: float = CAMERA_FOV, aspect: float = 1.0) -> float:
+        """Camera-target distance [m] at which the sphere fills at most the view.
+
+        Args:
+            fov: Vertical field of view [deg].
+            aspect: Width / height of the view; the narrower of the two angles counts.
+        """
+        half_v = 0.5 * np.radians(fov)
+        half = min(half_v, float(np.arctan(aspect * np.tan(half_v))))
+        return self.radius / float(np.sin(half))
+
+    def position(self, fov: float = CAMERA_FOV, aspect: float = 1.0) -> np.ndarray:
+        """The camera position [m]."""
+        return self.target + self.distance(fov, aspect) * self.direction
+
+
+def _camera_view(
+    points: np.ndarray, joints: np.ndarray | None = None, target: np.ndarray | None = None
+) -> CameraView:
+    """A camera that frames ``points`` ``(3, M)`` [m].
+
+    It looks at ``target``; by default the centre of the points' bounding box (the sphere
+    is then the box's circumscribed sphere). If the ``joints`` ``(3, K)`` (default: the
+    points) lie in a plane, the arm is seen square-on (along the normal of that plane);
+    otherwise from an oblique view. A 5 % margin is added to the radius.
+    """
+    pts = np.asarray(points, float).reshape(3, -1)
+    pts = pts[:, np.all(np.isfinite(pts), axis=0)]
+    if pts.shape[1] == 0:
+        pts = np.zeros((3, 1))
+    if target is None:
+        lo, hi = pts.min(axis=1), pts.max(axis=1)
+        centre = 0.5 * (lo + hi)
+        radius = 0.5 * float(np.linalg.norm(hi - lo))
+    else:
+        centre = np.asarray(target, float).reshape(3)
+        radius = float(np.max(np.linalg.norm(pts - centre[:, None], axis=0)))
     direction = np.array([1.0, -1.6, 0.8])
-    centred = pts - pts.mean(axis=1, keepdims=True)
-    if pts.shape[1] >= 3:
+    plane = pts if joints is None else np.asarray(joints, float).reshape(3, -1)
+    centred = plane - plane.mean(axis=1, keepdims=True)
+    if plane.shape[1] >= 3 and np.all(np.isfinite(centred)):
         _, s, vt = np.linalg.svd(centred.T, full_matrices=False)
         if s[0] > 1e-9 and s[-1] < 0.05 * s[0]:
             normal = vt[-1]
@@ -400,7 +484,7 @@ def _camera_position(points: np.ndarray) -> np.ndarray:
                 normal = -normal
             direction = normal + np.array([0.0, 0.0, 0.25])
     direction = direction / np.linalg.norm(direction)
-    return 1.5 * radius * direction
+    return CameraView(target=centre, direction=direction, radius=max(1.05 * radius, 0.15))
 
 
 def _path_points(points: np.ndarray) -> np.ndarray:

@@ -35,7 +35,8 @@ from rasmc.viz.scene import (
     DESIRED_PATH_COLOR,
     GHOST_COLOR,
     PATHS,
-    _camera_position,
+    CameraView,
+    _camera_view,
     _Kinematics,
     _node_name,
     _path_points,
@@ -107,6 +108,8 @@ class Viewer:
         self._closed = False
         self._loaded: set[str] = set()
         self._root_name = _node_name(robot.name)
+        #: The view that frames the robot (centred on its bounding box), see _set_camera.
+        self.camera: CameraView | None = None
         self._reader: threading.Thread | None = None
         try:
             if zmq_url is None:
@@ -115,7 +118,7 @@ class Viewer:
             self._load(ACTUAL)
             q0 = robot.q_reference if robot.q_reference.shape == (robot.nq,) else robot.neutral()
             self._place(ACTUAL, self._kin.placements(q0))
-            self._set_camera(self._kin.key_points(q0[None, :]))
+            self._set_camera(q0[None, :])
         except BaseException:
             self.close()
             raise
@@ -274,8 +277,21 @@ class Viewer:
                     continue
                 self._node(which, part.name).set_transform(placements[part.index])
 
-    def _set_camera(self, points: np.ndarray) -> None:
-        x, y, z = _camera_position(points)
+    def _set_camera(self, qs: np.ndarray) -> None:
+        """Frame the robot over the configurations ``qs`` ``(N, nq)``.
+
+        meshcat 0.3.2 has no command that moves the camera's orbit centre, which stays at
+        the world origin: the camera sent looks there, far enough to see every point
+        (:func:`_camera_view` about the origin). :attr:`camera` keeps the view centred on
+        the robot's bounding box, which :func:`~rasmc.viz.export_html` sets in its page.
+        """
+        points = self._kin.extent_points(qs)
+        joints = self._kin.key_points(qs)
+        self.camera = _camera_view(points, joints)
+        about_origin = _camera_view(points, joints, target=np.zeros(3))
+        # The same direction as the centred view, so the page's camera only slides.
+        about_origin = CameraView(np.zeros(3), self.camera.direction, about_origin.radius)
+        x, y, z = about_origin.position()
         with self._guard("placing the camera"):
             # meshcat's camera sits in a y-up frame rotated +90 deg about x: (x, z, -y).
             self._vis["/Cameras/default/rotated/<object>"].set_property(
@@ -441,8 +457,7 @@ class Viewer:
             self._draw_path(ACTUAL, self._kin.tool_path(frames_q))
             if frames_qd is not None:
                 self._draw_path(DESIRED, self._kin.tool_path(frames_qd))
-        pts = self._kin.key_points(_decimate(frames_q, 60))
-        self._set_camera(pts)
+        self._set_camera(_decimate(frames_q, 60))
         with self._guard("sending the animation"):
             self._vis.set_animation(anim, play=play, repetitions=int(repetitions))
         return len(times)
