@@ -228,3 +228,47 @@ def test_paper_run_writes_the_six_figures(tmp_path):
     for name in ("figure", *plots.PANELS):
         path = tmp_path / "ex1" / f"{name}.png"
         assert path.read_bytes()[:8] == PNG_SIGNATURE, name
+
+
+def _many_estimates(result, count=20):
+    """``result`` with ``count`` made-up estimated parameters: parameter j has the true
+    value ``b_j`` (magnitudes 0.01 ... 100) and its estimate ramps from ``b_j`` to
+    ``b_j (1 + r_j)``, so its relative change is ``|r_j|`` whatever its size."""
+    import dataclasses
+
+    rng = np.random.default_rng(7)
+    base = 10.0 ** (np.arange(count) % 5 - 2) * np.where(np.arange(count) % 3, 1, -1)
+    rel = rng.permutation(np.linspace(0.05, 1.0, count)) * rng.choice([-1, 1], count)
+    ramp = np.clip(result.t / result.t[-1], 0, 1)[:, None]
+    hat = base * (1 + rel * ramp)
+    true = np.broadcast_to(base, hat.shape).copy()
+    names = dict(result.names, estimated=[f"p{j}" for j in range(count)])
+    return dataclasses.replace(result, theta_hat=hat, theta_true=true, names=names), rel
+
+
+def test_estimates_panel_shows_the_twelve_that_moved_most_in_twelve_colours(run):
+    """Review bug 3: panel (d) drew the first 12 of L estimates without saying so, and
+    matplotlib's 10-colour cycle gave the 11th and 12th the colours of the 1st and 2nd."""
+    result, rel = _many_estimates(run.result)
+    expected = sorted(np.argsort(-np.abs(rel))[:12])  # the 12 largest |r_j|, in θ's order
+    assert expected != list(range(12))
+    fast = plots._run_figure(result, "t")[0].axes[3]
+    for ax in (_reference_axes(result, "estimates"), fast):
+        solid = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+        dashed = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
+        assert [ln.get_label() for ln in solid] == [f"p{j}" for j in expected]
+        colours = [ln.get_color() for ln in solid]
+        assert len(set(colours)) == 12  # one colour per estimate ...
+        assert [ln.get_color() for ln in dashed] == colours  # ... shared by its true line
+        legend = ax.get_legend()
+        assert "12 of 20 shown" in legend.get_title().get_text()
+        assert [t.get_text() for t in legend.get_texts()] == [f"p{j}" for j in expected]
+
+
+def test_estimates_panel_with_twelve_or_fewer_shows_all_without_a_note(run):
+    result, _ = _many_estimates(run.result, count=12)
+    ax = _reference_axes(result, "estimates")
+    solid = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+    assert [ln.get_label() for ln in solid] == [f"p{j}" for j in range(12)]
+    assert len({ln.get_color() for ln in solid}) == 12
+    assert ax.get_legend().get_title().get_text() == ""

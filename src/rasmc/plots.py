@@ -47,6 +47,26 @@ _TITLES = {
 #: Resolution of every PNG written [dots per inch].
 DPI = 110
 
+#: Panel (d) draws at most this many estimates, each with its dashed true value.
+MAX_ESTIMATES = 12
+#: Their colours: matplotlib's ten (tab10) and two more, tab20b's dark olive and black (each
+#: at least 37 CIELAB ΔE from the other eleven), so an estimate and its dashed true line
+#: share a colour that no other line of the panel has.
+ESTIMATE_COLORS = (
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+    "#637939",
+    "#000000",
+)
+
 
 def _pyplot():
     """:mod:`matplotlib.pyplot`, imported on first use (it costs ~0.15 s and a backend)."""
@@ -137,6 +157,7 @@ def _draw_panel(result: SimulationResult, panel: str, ax, columns: int | None = 
     t = result.t
     joints = result.joint_names
     plot = lambda *a, **k: _line(ax, columns, *a, **k)  # noqa: E731
+    legend_title = None  # panel (d) with more than MAX_ESTIMATES parameters: which are shown
     if panel == "position_errors":
         for i, n in enumerate(joints):
             plot(t, result.e[:, i], label=n)
@@ -154,9 +175,13 @@ def _draw_panel(result: SimulationResult, panel: str, ax, columns: int | None = 
         names = result.estimated_names
         if not names:
             ax.text(0.5, 0.5, "no estimated parameters", ha="center", transform=ax.transAxes)
-        for j, n in enumerate(names[:12]):
-            (line,) = plot(t, result.theta_hat[:, j], label=f"{n}")
-            plot(t, result.theta_true[:, j], ls="--", color=line.get_color(), lw=1)
+        shown = _shown_estimates(result)
+        if len(shown) < len(names):  # say which are shown
+            legend_title = f"{len(shown)} of {len(names)} shown:\nlargest relative change"
+        for k, j in enumerate(shown):
+            color = ESTIMATE_COLORS[k]
+            plot(t, result.theta_hat[:, j], label=f"{names[j]}", color=color)
+            plot(t, result.theta_true[:, j], ls="--", color=color, lw=1)
     else:
         for i, n in enumerate(joints):
             plot(t, result.tau[:, i], label=n, lw=0.8)
@@ -167,15 +192,45 @@ def _draw_panel(result: SimulationResult, panel: str, ax, columns: int | None = 
     ax.tick_params(labelsize=7)
     if ax.lines and (len(joints) <= 9 or panel == "estimates"):
         if columns is None:
-            ax.legend(fontsize=6, ncol=2 if len(ax.lines) > 6 else 1, loc="best")
+            ncol = 2 if len(ax.lines) > 6 else 1
+            ax.legend(fontsize=6, ncol=ncol, loc="best", title=legend_title, title_fontsize=6)
         else:
-            _outside_legend(ax, fontsize=6)
+            _outside_legend(ax, fontsize=6, title=legend_title)
 
 
-def _outside_legend(ax, fontsize: float):
+def _shown_estimates(result: SimulationResult) -> list[int]:
+    """Indices of the estimates panel (d) draws, in their order in θ_E.
+
+    All of them if there are at most :data:`MAX_ESTIMATES`; else those whose estimate
+    moved most during the run relative to its size (``max_t |θ̂(t) − θ̂(0)|`` over the
+    largest of ``|θ̂(0)|`` and ``|θ_true(t)|``): the estimates adaptation barely touched are
+    flat lines, and the first ones in θ_E (the links nearest the base, the least excited)
+    would hide the others. A NaN estimate (a run that diverged) counts as the largest.
+    """
+    count = len(result.estimated_names)
+    if count <= MAX_ESTIMATES:
+        return list(range(count))
+    hat = np.asarray(result.theta_hat, float)[:, :count]
+    true = np.asarray(result.theta_true, float)[:, :count]
+    with np.errstate(invalid="ignore"):
+        change = np.max(np.abs(hat - hat[:1]), axis=0, initial=0.0)
+        scale = np.maximum(np.abs(hat[0]), np.max(np.abs(true), axis=0, initial=0.0))
+        score = change / np.maximum(scale, 1e-12)
+    score = np.where(np.isnan(score) | np.any(~np.isfinite(hat), axis=0), np.inf, score)
+    # Largest first; a stable sort keeps θ_E's order among equal scores.
+    chosen = np.argsort(-score, kind="stable")[:MAX_ESTIMATES]
+    return sorted(int(j) for j in chosen)
+
+
+def _outside_legend(ax, fontsize: float, title: str | None = None):
     """A one-column legend right of ``ax``, its top at the axes' top (nothing to search)."""
     return ax.legend(
-        fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.6
+        fontsize=fontsize,
+        loc="upper left",
+        bbox_to_anchor=(1.0, 1.0),
+        borderaxespad=0.6,
+        title=title,
+        title_fontsize=fontsize,
     )
 
 
@@ -442,8 +497,13 @@ def _run_figure(result: SimulationResult, title: str, only=None):
             )
             if room > 0.4 * _CELL_W:  # long names: the legend goes inside, top right
                 legend.remove()
+                size = legend.prop.get_size_in_points()
                 ax.legend(
-                    fontsize=legend.prop.get_size_in_points(), loc="upper right", framealpha=0.8
+                    fontsize=size,
+                    loc="upper right",
+                    framealpha=0.8,
+                    title=legend.get_title().get_text() or None,
+                    title_fontsize=size,
                 )
                 room = 0.0
         w = _CELL_W - _LEFT - _RIGHT - room
