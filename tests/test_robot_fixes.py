@@ -393,6 +393,22 @@ def test_a_relative_mesh_found_in_a_package_dir_loads(mesh_layout):
     assert _mesh_paths(robot) == [(root / "meshes" / "box.stl").resolve()]
 
 
+def test_a_mesh_found_in_a_package_dir_is_drawn_by_the_3d_view(mesh_layout, tmp_path):
+    # The view reads from the mesh's own folder (not the whole package folder).
+    import numpy as np
+
+    from rasmc import viz
+    from rasmc.viz.assets import allowed_roots
+
+    root, write = mesh_layout
+    robot = rasmc.Robot.from_urdf(write("meshes/box.stl"), package_dirs=[root])
+    roots = allowed_roots(robot)
+    assert (root / "meshes").resolve() in roots and root.resolve() not in roots
+    t = np.linspace(0.0, 0.1, 3)
+    page = viz.export_html(robot, t, np.zeros((3, robot.nv)), tmp_path / "v.html")
+    assert "box.stl" in str(page.summary) and not page.summary.left_out
+
+
 def test_a_climbing_relative_mesh_loads_when_its_folder_is_allowed(mesh_layout):
     from rasmc.exceptions import MeshPathError
 

@@ -179,6 +179,32 @@ def _package_roots(xml: str, package_dirs: Iterable[str]) -> list[Path]:
     return out
 
 
+def _found_folders(xml: str, urdf_dir: Path | None, package_dirs: Iterable[str]) -> list[Path]:
+    """The folder of each relative mesh that the loader found in a package folder.
+
+    ``Robot.from_urdf`` looks a relative mesh path up in the URDF's folder, then in the
+    package folders, and keeps it inside the folder it was found in; the view may read from
+    the mesh's own folder (not the whole package folder).
+    """
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError:
+        return []
+    out = []
+    for mesh in root.iter("mesh"):
+        uri = mesh.get("filename", "")
+        if not uri or "://" in uri or os.path.isabs(uri) or ".." in Path(uri).parts:
+            continue
+        if urdf_dir is not None and (urdf_dir / uri).exists():
+            continue
+        for d in package_dirs:
+            found = (Path(d) / uri).resolve()
+            if found.is_file() and _inside(found, [Path(d).resolve()]):
+                out.append(found.parent)
+                break
+    return out
+
+
 def allowed_roots(robot: Robot, allow_paths: Sequence[str | os.PathLike] = ()) -> list[Path]:
     """The folders from which a view of ``robot`` may read meshes and images (resolved).
 
@@ -187,8 +213,9 @@ def allowed_roots(robot: Robot, allow_paths: Sequence[str | os.PathLike] = ()) -
         allow_paths: Further folders.
 
     Returns:
-        The URDF's folder, the package roots of its ``package://`` URIs, the robot's
-        load-time ``allow_paths`` and ``allow_paths``; for a robot without a URDF source,
+        The URDF's folder, the package roots of its ``package://`` URIs, the folders of
+        the relative meshes found in a package folder, the robot's load-time
+        ``allow_paths`` and ``allow_paths``; for a robot without a URDF source,
         the folders of its mesh files instead of the first three.
     """
     roots: list[Path] = []
@@ -197,6 +224,8 @@ def allowed_roots(robot: Robot, allow_paths: Sequence[str | os.PathLike] = ()) -
         if src.urdf_path:
             roots.append(Path(src.urdf_path).resolve().parent)
         roots += _package_roots(src.urdf_xml, src.package_dirs)
+        here = Path(src.urdf_path).resolve().parent if src.urdf_path else None
+        roots += _found_folders(src.urdf_xml, here, src.package_dirs)
         roots += [Path(p).resolve() for p in getattr(src, "allow_paths", ())]
     elif robot.visual_model is not None:
         for obj in robot.visual_model.geometryObjects:
