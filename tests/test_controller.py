@@ -504,3 +504,23 @@ def test_persistent_excitation_drives_the_estimate_to_the_truth():
     assert err[-1] <= 0.2 * err[0], f"‖θ̃‖ fell only to {err[-1] / err[0]:.0%} of its start"
     still = estimate_error(Constant([0.0, 0.0]), q0=Q0, v0=np.zeros(2))
     assert still[-1] > 0.5 * still[0], f"a constant reference gives {still[-1] / still[0]:.0%}"
+
+
+@pytest.mark.parametrize("kind", ["computed_torque", "pd_gravity", "slotine_li"])
+def test_the_baselines_refuse_a_target_of_the_wrong_shape(ur5, kind):
+    # numpy broadcast a 3-vector q_d against a 6-joint q (an error) and a scalar silently.
+    from rasmc.controllers import PDGravity, SlotineLi
+    from rasmc.exceptions import ShapeError
+
+    base = rasmc.base_parameters(rasmc.Regressor(ur5))
+    part = rasmc.Partition(base, estimated=base.names)
+    ctrl = {
+        "computed_torque": lambda: ComputedTorque(ur5, kp=9.0, kd=6.0),
+        "pd_gravity": lambda: PDGravity(ur5, kp=9.0, kd=6.0),
+        "slotine_li": lambda: SlotineLi(part, kd=5.0, gamma=0.1, c=3.0, theta_hat_E0=base.values()),
+    }[kind]()
+    q, z = ur5.reference_coordinates, np.zeros(6)
+    ctrl.compute_torque(0.0, q, z, q, z, z)
+    for q_d, v_d in ((q[:3], z), (0.1, z), (q, z[:5])):
+        with pytest.raises(ShapeError, match="q_d and v_d must be \\(6,\\)"):
+            ctrl.compute_torque(0.0, q, z, q_d, v_d, z)

@@ -94,6 +94,12 @@ class Controller(ABC):
                 f"{self.name}: q must be ({robot.nq},) and v ({robot.nv},); "
                 f"got {q.shape} and {v.shape}."
             )
+        q_d, v_d = np.ascontiguousarray(q_d, float), np.ascontiguousarray(v_d, float)
+        if q_d.shape != (robot.nv,) or v_d.shape != (robot.nv,):  # not broadcast
+            raise ShapeError(
+                f"{self.name}: q_d and v_d must be ({robot.nv},) (joint coordinates); "
+                f"got {q_d.shape} and {v_d.shape}."
+            )
         if not robot.has_continuous_joints:
             return q - q_d, v - v_d
         return robot.difference(robot.configuration(q_d), q), v - v_d
