@@ -393,6 +393,21 @@ def test_a_relative_mesh_found_in_a_package_dir_loads(mesh_layout):
     assert _mesh_paths(robot) == [(root / "meshes" / "box.stl").resolve()]
 
 
+def test_a_relative_mesh_is_not_looked_up_in_the_default_parent_folders(mesh_layout, tmp_path):
+    # The default package folders are the URDF's folder and its parents (for package://
+    # URIs): a plain relative path must not reach a file two folders up (or /) through them.
+    from rasmc.urdf_checks import MissingMeshWarning
+
+    root, write = mesh_layout
+    (root / "box.stl").write_bytes((root / "meshes" / "box.stl").read_bytes())  # myrobot/
+    path = write("box.stl")  # not in urdf/, but in its parent, a default package folder
+    with pytest.warns(MissingMeshWarning, match="box.stl"):
+        robot = rasmc.Robot.from_urdf(path)  # looked up next to the URDF only: not found
+    assert _mesh_paths(robot) == []
+    robot = rasmc.Robot.from_urdf(path, package_dirs=[root])  # a folder the user chose
+    assert _mesh_paths(robot) == [(root / "box.stl").resolve()]
+
+
 def test_a_mesh_found_in_a_package_dir_is_drawn_by_the_3d_view(mesh_layout, tmp_path):
     # The view reads from the mesh's own folder (not the whole package folder).
     import numpy as np

@@ -238,7 +238,11 @@ class Robot:
             )
         try:
             geom_xml, _ = resolve_meshes(
-                root, None if path is None else Path(path).parent, package_dirs, allow_paths
+                root,
+                None if path is None else Path(path).parent,
+                package_dirs,
+                allow_paths,
+                relative_in_packages=package_dirs_given,  # never the default parent folders
             )
         except RobotLoadError as exc:
             raise type(exc)(f"{where}: {exc}") from None

@@ -426,22 +426,25 @@ def resolve_meshes(
     urdf_dir: str | os.PathLike | None,
     package_dirs: Sequence[str | os.PathLike],
     allow_paths: Sequence[str | os.PathLike] = (),
+    relative_in_packages: bool = False,
 ) -> tuple[str, list[str]]:
     """Resolve the URDF's mesh files within the allowed folders.
 
     A ``package://P/rest`` URI is looked up as ``D/P/rest`` for each ``D`` of
     ``package_dirs`` and must stay inside ``D/P``; a relative path is looked up in
-    ``urdf_dir`` (then in each of ``package_dirs``) and must stay inside the folder it is
-    found in, or lie in one of ``allow_paths`` (so ``../meshes/a.stl`` loads when its
-    folder is allowed); an absolute path or a ``file://`` URI must lie inside ``urdf_dir``,
-    a package root used by the URDF, or one of ``allow_paths``. Symbolic links are
-    followed before the check.
+    ``urdf_dir`` (then, with ``relative_in_packages``, in each of ``package_dirs``: only
+    folders the caller chose, never the default list of the URDF's parent folders) and must
+    stay inside the folder it is found in, or lie in one of ``allow_paths`` (so
+    ``../meshes/a.stl`` loads when its folder is allowed); an absolute path or a
+    ``file://`` URI must lie inside ``urdf_dir``, a package root used by the URDF, or one
+    of ``allow_paths``. Symbolic links are followed before the check.
 
     Args:
         root: The ``<robot>`` element (not modified).
         urdf_dir: Folder of the URDF file (``None`` for an XML string).
         package_dirs: Folders searched for ``package://`` URIs.
         allow_paths: Further folders from which meshes may be read.
+        relative_in_packages: Look relative paths up in ``package_dirs`` too.
 
     Returns:
         ``(xml, missing)``: the URDF text with every mesh filename replaced by its resolved
@@ -467,7 +470,8 @@ def resolve_meshes(
                 if mesh is None or mesh.get("filename") is None:
                     continue
                 uri = mesh.get("filename", "")
-                target, pkg_root, own = _locate(uri, lname, base, pkg_dirs, extra)
+                rel_dirs = pkg_dirs if relative_in_packages else []
+                target, pkg_root, own = _locate(uri, lname, base, pkg_dirs, extra, rel_dirs)
                 if pkg_root is not None:
                     used_roots.append(pkg_root)
                 pending.append((link, el, uri, target, lname, own))
@@ -502,7 +506,12 @@ def _copy(root: ET.Element) -> ET.Element:
 
 
 def _locate(
-    uri: str, link: str, base: Path | None, pkg_dirs: Sequence[Path], extra: Sequence[Path]
+    uri: str,
+    link: str,
+    base: Path | None,
+    pkg_dirs: Sequence[Path],
+    extra: Sequence[Path],
+    rel_dirs: Sequence[Path] = (),
 ) -> tuple[Path | None, Path | None, Path | None]:
     """``(candidate file or None, package root or None, own folder or None)`` for a mesh URI.
 
@@ -546,7 +555,7 @@ def _locate(
     if p.is_absolute():
         return p, None, None
     climbs = Path(os.path.normpath(p)).parts[:1] == ("..",)
-    for d in ([base] if base is not None else []) + list(pkg_dirs):
+    for d in ([base] if base is not None else []) + list(rel_dirs):
         cand = d / p
         if cand.exists():
             real = cand.resolve()

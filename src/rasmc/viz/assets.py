@@ -225,7 +225,8 @@ def allowed_roots(robot: Robot, allow_paths: Sequence[str | os.PathLike] = ()) -
             roots.append(Path(src.urdf_path).resolve().parent)
         roots += _package_roots(src.urdf_xml, src.package_dirs)
         here = Path(src.urdf_path).resolve().parent if src.urdf_path else None
-        roots += _found_folders(src.urdf_xml, here, src.package_dirs)
+        if getattr(src, "package_dirs_given", False):  # as the loader: chosen folders only
+            roots += _found_folders(src.urdf_xml, here, src.package_dirs)
         roots += [Path(p).resolve() for p in getattr(src, "allow_paths", ())]
     elif robot.visual_model is not None:
         for obj in robot.visual_model.geometryObjects:
