@@ -222,6 +222,13 @@ def test_rasmc_sign_on_a_designed_base_is_refused_before_any_run(tmp_path):
         "[controller]\n[simulation]\nduration = 0.2\n"
     )
     study = {"study": {"scenario": str(base), "controllers": ["rasmc", "rasmc_sign"]}}
-    with pytest.raises(StudyError, match="'rasmc_sign' needs given gains"):
+    with pytest.raises(StudyError, match="'rasmc_sign'\\) needs given gains"):
         plan_study(study_from_dict(study))
     plan_study(study_from_dict({"study": {**study["study"], "scenario": "paper_example1"}}))
+    # gains given in a variant's set are given gains
+    study["study"]["controllers"] = ["mysign"]
+    gains = {"controller.c": 3.0, "controller.gamma": 0.05, "controller.delta": 2.0}
+    study["controllers"] = {"mysign": {"kind": "rasmc_sign", "set": gains}}
+    plan = plan_study(study_from_dict(study))
+    sc = resolve_scenario(plan.runs[0])
+    assert sc.controller["form"] == "sign" and sc.controller["c"] == 3.0

@@ -376,12 +376,6 @@ def _controller_section(base_ctrl: dict, kind: str, options: Mapping[str, Any]) 
             )
         c["form"] = "boundary_layer"
     elif kind == "rasmc_sign":
-        if c.get("c") is None:
-            raise StudyError(
-                "study.controllers",
-                "'rasmc_sign' needs given gains (controller.c, gamma, delta) in the base "
-                "scenario: the design is for the boundary-layer form",
-            )
         c["form"] = "sign"
         c.pop("phi", None)
     elif kind == "rasmc_fixed":
@@ -474,11 +468,21 @@ def plan_study(study: StudySpec | str | Any) -> StudyPlan:
     for name in controllers:
         kind, options = _controller_of(study, name)
         try:
-            _controller_section(base.to_dict()["controller"], kind, options)
+            section = _controller_section(base.to_dict()["controller"], kind, options)
         except StudyError as exc:
             if exc.key_path == "study.controllers":
                 raise
             raise StudyError("study.controllers", f"{name!r}: {exc}") from None
+        keys = [parse_key(k) for k in options.get("set", {})]
+        given = set(section) | {p[1] for p in keys if p[0] == "controller" and len(p) > 1}
+        gains = {"c", "gamma", "delta"} & given
+        if kind == "rasmc_sign" and not gains:
+            raise StudyError(
+                "study.controllers",
+                f"{name!r} ('rasmc_sign') needs given gains: controller.c, gamma, delta in "
+                "the base scenario or in the variant's set (the design is for the "
+                "boundary-layer form)",
+            )
         for key, value in options.get("set", {}).items():
             # As a run does it: the kind's [controller] first, then the variant's keys.
             data = base.to_dict()
