@@ -59,3 +59,16 @@ def test_default_integration_stays_within_the_contract_of_the_independent_run(ex
     tail = ref["t"] >= 5.0
     precision = np.max(np.abs(ours.q[tail]), axis=0)
     assert np.allclose(precision, np.max(np.abs(ref["q"][tail]), axis=0), atol=1e-5)
+
+
+def test_a_true_friction_outside_the_proofs_bounds_is_said():
+    import warnings
+
+    from rasmc.paper import FRICTION_CHOICES, paper_plant
+
+    with pytest.warns(UserWarning, match=r"xi1, xi2 outside theta_hat_R"):
+        paper_plant(1, [0.6, 0.4, 5.0, 5.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the README's choices lie within θ̂_R ± A
+        for friction in FRICTION_CHOICES.values():
+            paper_plant(1, friction)

@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -106,6 +107,18 @@ def paper_plant(example: int = 1, friction=None) -> Plant:
         if f.shape != (4,) or np.any(f < 0):
             raise ConfigurationError(
                 f"friction must be four non-negative numbers [v1 v2 xi1 xi2]; got {friction}."
+            )
+        outside = np.abs(f - np.asarray(THETA_HAT_R, float)) > np.asarray(BOUND_A, float) + 1e-12
+        if np.any(outside):
+            names = ", ".join(
+                n for n, o in zip(("v1", "v2", "xi1", "xi2"), outside, strict=True) if o
+            )
+            warnings.warn(
+                f"the true friction {f.tolist()} leaves the bounds the proof assumes "
+                f"({names} outside theta_hat_R ± A = {list(THETA_HAT_R)} ± {list(BOUND_A)}): "
+                "the run shows the law outside its guarantee",
+                UserWarning,
+                stacklevel=2,
             )
         robot = robot.with_friction(damping=f[:2], friction=f[2:])
     return Plant(robot, disturbance=paper_example2(2) if example == 2 else None)
