@@ -202,6 +202,10 @@ def test_a_key_replaces_the_one_it_excludes(tmp_path):
     assert "name" not in own.robot and own.build().robot.nv == 2
     back = own.with_overrides({"robot.name": "two_link"})
     assert "path" not in back.robot
+    sign = load_scenario("paper_example1", overrides={"controller.form": "sign"})
+    assert "phi" not in sign.controller and sign.build().controller.phi is None
+    (tmp_path / "sign.toml").write_text('extends = "paper_example1"\n[controller]\nform = "sign"\n')
+    assert load_scenario(tmp_path / "sign.toml") == sign
     with pytest.raises(ScenarioError, match=r"^robot: give exactly one"):  # in one table: refused
         load_scenario(with_("robot", {"name": "two_link", "path": "arm.urdf"}))
 

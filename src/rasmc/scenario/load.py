@@ -38,8 +38,18 @@ def _read(path: Path) -> dict:
 
 
 #: Keys that exclude each other in a table: giving one (in a child file, or with an
-#: override) removes the other that the parent gave.
+#: override) removes the others that the parent gave; ``form = "sign"`` removes ``phi``.
 _EXCLUSIVE = {"robot": {"name", "path"}, "simulation": {"q0", "q0_deg"}}
+
+
+def _drop_alternatives(node: dict, where: str, given: Mapping) -> None:
+    """Remove from ``node`` (the table at ``where``) what the ``given`` keys replace."""
+    group = _EXCLUSIVE.get(where, set())
+    for key in group & set(given):
+        for other in group - {key}:
+            node.pop(other, None)
+    if where == "controller" and given.get("form") == "sign":
+        node.pop("phi", None)  # the sign form has no layer
 
 
 def _merge(base: Mapping, top: Mapping, where: str = "") -> dict:
@@ -50,9 +60,7 @@ def _merge(base: Mapping, top: Mapping, where: str = "") -> dict:
     replaced as a whole: the keys of the old one would not fit the new one.
     """
     out = copy.deepcopy(dict(base))
-    for key in _EXCLUSIVE.get(where, set()) & set(top):
-        for other in _EXCLUSIVE[where] - {key}:
-            out.pop(other, None)
+    _drop_alternatives(out, where, top)
     for key, value in top.items():
         old = out.get(key)
         if isinstance(value, Mapping) and isinstance(old, Mapping):
@@ -147,11 +155,10 @@ class Scenario(ScenarioModel):
                 if not isinstance(node, dict):
                     where = ".".join(tables[: depth + 1])
                     raise ScenarioError(where, f"must be a table to set {dotted}, got {show(node)}")
-            old, group = node.get(last), _EXCLUSIVE.get(".".join(tables), set())
+            old = node.get(last)
             mergeable = isinstance(value, Mapping) and isinstance(old, Mapping) and not tables
             node[last] = _merge(old, value, last) if mergeable else value
-            for other in group - {last} if last in group else ():
-                node.pop(other, None)  # q0 given replaces q0_deg, path replaces name
+            _drop_alternatives(node, ".".join(tables), {last: value})  # q0 over q0_deg, ...
         return Scenario._checked(data, self.base_dir, self.source)
 
     @property
