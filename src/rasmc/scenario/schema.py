@@ -167,8 +167,12 @@ class Payload(Table):
         [0.0] * 3, description="about the CoM [kg·m²]: 3 (diagonal) or 6 numbers"
     )
     frame: Str | None = None
-    pick_up_time: NonNeg = Field(0.0, description="[s]: carried from then on")
-    drop_time: NonNeg | None = Field(None, description="[s]: released then")
+    pick_up_time: NonNeg = Field(
+        0.0, description="[s]: carried from the first control instant at or after it"
+    )
+    drop_time: NonNeg | None = Field(
+        None, description="[s]: released at the first control instant at or after it"
+    )
 
     @model_validator(mode="after")
     def _times(self) -> Payload:
