@@ -92,8 +92,10 @@ def test_design_holds_the_viscous_estimate_of_a_damped_joint():
     ref = MinimumJerk([np.zeros(1), np.full(1, 0.3)], times=[0.0, 1.0])
     g = design(part, ref, duration=1.0)
     k = part.estimated.index("j.viscous")
-    others = np.delete(g.gamma, k)
-    assert g.gamma[k] > 0 and g.gamma[k] <= 1e-5 * others.min()  # Γ stays positive definite
+    others = [x for n, x in zip(part.estimated, g.gamma, strict=True) if not n.startswith("j.")]
+    assert (
+        others and g.gamma[k] > 0 and g.gamma[k] <= 1e-5 * min(others)
+    )  # Γ stays positive definite
     m = 1e-4  # the only inertia of the joint
     assert g.inertia[0] == pytest.approx(m, rel=1e-6)
     assert g.slope[0] >= 2.0  # d ≥ b: deadbeat-like held loop with b̂ = b
@@ -272,3 +274,75 @@ def test_the_coriolis_limit_is_the_bound_the_controller_applies(ur5_design, pand
     gp = design(rasmc.Partition(base, estimated=base.names), pref, duration=4.0)
     assert gp.coriolis == "zero"
     assert "dropped (10x its slope would break the sampled limit on panda_joint7" in gp.table()
+
+
+# A 3-joint arm of a user's (the review's): revolute z-y-y, damping only on j1.
+_ARM3 = """<robot name="arm3"><link name="base_link"><inertial><origin xyz="0 0 0.05"/>
+<mass value="2.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+</inertial></link>{links}<link name="tool"/>
+<joint name="j1" type="revolute"><parent link="base_link"/><child link="link1"/>
+<origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-2.8" upper="2.8" effort="40"
+velocity="2.0"/><dynamics damping="0.1" friction="0.05"/></joint>
+<joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/>
+<origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="40"
+velocity="2.0"/></joint>
+<joint name="j3" type="revolute"><parent link="link2"/><child link="link3"/>
+<origin xyz="0 0 0.4"/><axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="20"
+velocity="2.5"/></joint>
+<joint name="tool_joint" type="fixed"><parent link="link3"/><child link="tool"/>
+<origin xyz="0 0 0.3"/></joint></robot>"""
+_LINK = (
+    '<link name="{n}"><inertial><origin xyz="0 0 {z}"/><mass value="{m}"/>'
+    '<inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{k}"/></inertial></link>'
+)
+
+
+def test_estimated_coulomb_friction_is_held_and_the_loop_does_not_chatter(tmp_path):
+    # The Coulomb column is sgn(q̇) at the measured velocity: adapted, it fed j3's chatter
+    # (TV(τ₃) 4334 N·m, ξ̂₃ = -3 N·m where the URDF has 0, health "ok").
+    from rasmc.scenario import run_scenario
+
+    links = "".join(
+        _LINK.format(n=n, z=z, m=m, i=i, k=k)
+        for n, z, m, i, k in (
+            ("link1", 0.15, 1.5, 0.012, 0.002),
+            ("link2", 0.2, 1.2, 0.016, 0.001),
+            ("link3", 0.15, 0.8, 0.006, 0.0005),
+        )
+    )
+    (tmp_path / "arm3.urdf").write_text(_ARM3.format(links=links))
+    robot = rasmc.Robot.from_urdf(tmp_path / "arm3.urdf")
+    base = rasmc.base_parameters(rasmc.Regressor(robot))
+    part = rasmc.Partition(base, estimated=base.names)
+    q0 = robot.mid_range()
+    g = design(part, MinimumJerk([q0, q0 + 0.3, q0], times=[0.0, 1.5, 3.0]), duration=4.0)
+    inertial = [x for n, x in zip(part.estimated, g.gamma, strict=True) if "link" in n]
+    for n, x in zip(part.estimated, g.gamma, strict=True):
+        if n.endswith(".coulomb"):
+            assert 0 < x <= 1e-5 * min(inertial), n
+    run = run_scenario(
+        {
+            "robot": {"path": str(tmp_path / "arm3.urdf")},
+            "plant": {
+                "payload": {
+                    "mass": 1.0,
+                    "com": [0.0, 0.0, 0.05],
+                    "frame": "tool",
+                    "pick_up_time": 0.5,
+                }
+            },
+            "reference": {
+                "kind": "minimum_jerk",
+                "posture": "mid_range",
+                "waypoints": [0.0, 0.3, 0.0],
+                "times": [0.0, 1.5, 3.0],
+            },
+            "controller": {"precision": 0.01},
+            "partition": {"estimated": "all"},
+            "simulation": {"duration": 4.0},
+            "outputs": {"figures": False},
+        }
+    )
+    tau = run.result.tau[:, 2]
+    assert np.sum(np.abs(np.diff(tau))) < 100.0  # 4334 N·m when ξ̂₃ adapted
+    assert run.metrics["window"]["max_abs_error"][2] < 0.02

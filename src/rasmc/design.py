@@ -342,6 +342,36 @@ def viscous_pinning(partition: Partition, b) -> tuple[np.ndarray, np.ndarray]:
     return pinned, joints
 
 
+def coulomb_pinning(partition: Partition) -> np.ndarray:
+    """Which Coulomb-friction estimates the design holds at their nominal value.
+
+    The Coulomb column of the regressor is ``sgn(q̇_i)`` at the *measured* velocity: on a
+    joint that slows to rest it switches every period with the sampled loop's chatter, and
+    eq. (25) integrates that switching into ``ξ̂_i``, which feeds the chatter back (on a
+    3-joint arm with a 1 kg payload, ``ξ̂_3`` ran to −3 N·m and TV(τ₃) to 4334 N·m; held,
+    TV(τ₃) = 10). A Coulomb parameter of its own that is estimated is held
+    (``Γ_jj`` = :data:`PINNED_GAMMA` × the smallest other), as viscous friction is on a
+    damped joint (:func:`viscous_pinning`).
+
+    Returns:
+        A mask over the estimated parameters.
+    """
+    par = partition.parameterization
+    est = [par.index(n) for n in partition.estimated]
+    pinned = np.zeros(len(est), bool)
+    for dof in par.regressor.robot.dof_names:
+        try:
+            col = par.regressor.index(f"{dof}.coulomb")
+        except RasmcError:
+            continue
+        own = [
+            k for k in np.flatnonzero(par.matrix[col]) if np.count_nonzero(par.matrix[:, k]) == 1
+        ]
+        if len(own) == 1 and np.count_nonzero(par.matrix[col]) == 1 and own[0] in est:
+            pinned[est.index(own[0])] = True
+    return pinned
+
+
 def _reference_samples(reference, duration, samples: int):
     ts = np.linspace(0.0, float(duration), max(int(samples), 2))
     return ts, reference.sample(ts)
@@ -457,6 +487,7 @@ def design(
     # a - (d/b - 1)(1 - a) = a = exp(-bT/m) ∈ (0, 1) at d = b, for any m (DESIGN.md §4.2).
     slope = np.minimum(np.maximum(bandwidth * m, needed), layer_fraction * d_max)
     pinned, pinned_joints = viscous_pinning(partition, b)
+    pinned |= coulomb_pinning(partition)  # sgn(v) at the measured v: held too
     # Γ is sized on the slope before the raise: a larger d only helps eq. (25)'s bound.
     slope_adapt = slope.copy()
     slope = np.where(pinned_joints, np.minimum(np.maximum(slope, b), layer_fraction * d_max), slope)
@@ -551,7 +582,7 @@ def design(
             diag = np.maximum(diag, np.einsum("ij,i,ij->j", Y_off, Dinv, Y_off))
         floor = max(float(diag.max()), 1e-300) * GAMMA_SPREAD
         g = 1.0 / np.maximum(diag, floor)
-        if pinned.any():  # viscous friction of a damped joint: held at its nominal value
+        if pinned.any():  # viscous (damped joint) and Coulomb friction: held at nominal
             g[pinned] = PINNED_GAMMA * (g[~pinned].min() if (~pinned).any() else g.min())
         lam_max, t_max = _adaptation_rate(
             np.sqrt(g),
