@@ -466,3 +466,25 @@ def test_user_reference_that_never_ends_needs_t_end():
     check_limits(ref, upper=1.0, t_end=1.0)
     with pytest.raises(TrajectoryLimitError, match="t = 1.001 s"):
         check_limits(ref, upper=1.0, t_end=2.0)
+
+
+def test_an_exciting_trajectory_at_margin_one_touches_its_limits_and_passes_the_check():
+    # The extremes were measured on the grid only (~1e-5 low): at margin = 1 the series
+    # crossed a limit by 1e-5 and check_limits (1e-9) refused what the library had made.
+    import rasmc
+    from rasmc.trajectories import FourierSeries, check_limits
+
+    robot = rasmc.load_robot("ur5")
+    lo, hi = robot.coordinate_limits()
+    for seed in range(4):
+        ref = FourierSeries.exciting(robot, margin=1.0, seed=seed, acceleration=3.0)
+        check_limits(ref, robot)
+        s = ref.sample(np.linspace(0.0, 10.0, 200_001))  # one period, 50 µs apart
+        reach = np.stack(
+            [
+                (s.q.max(axis=0) - s.q.min(axis=0)) / (hi - lo),
+                np.max(np.abs(s.v), axis=0) / robot.velocity_limit,
+                np.max(np.abs(s.a), axis=0) / 3.0,
+            ]
+        ).max(axis=0)
+        assert np.all(reach > 1.0 - 1e-6) and np.all(reach <= 1.0 + 1e-9)

@@ -629,9 +629,12 @@ class FourierSeries(Reference):
         b = rng.uniform(-1.0, 1.0, size=(n, H))
         t = np.arange(N) / (N * f)
         p, v, acc = _fourier_terms(a, b, f, t)  # (N, n) each
-        p_max, p_min = p.max(axis=0), p.min(axis=0)
-        v_peak = np.abs(v).max(axis=0)
-        a_peak = np.abs(acc).max(axis=0)
+        # The extremes between grid points, refined (the grid alone is ~1e-5 low, and
+        # check_limits allows 1e-9: margin = 1 must touch a limit, not cross it).
+        p_max = _refined_peaks(a, b, f, t, p, 0)
+        p_min = -_refined_peaks(a, b, f, t, p, 0, sign=-1.0)
+        v_peak = _refined_peaks(a, b, f, t, v, 1)
+        a_peak = _refined_peaks(a, b, f, t, acc, 2)
         bounded = np.isfinite(lim.lower) & np.isfinite(lim.upper)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratios = np.stack(
@@ -661,6 +664,34 @@ class FourierSeries(Reference):
                 f"[{lim.lower[i]:.4g}, {lim.upper[i]:.4g}]; choose another center."
             )
         return cls(offset, a * scale[:, None], b * scale[:, None], f)
+
+
+def _refined_peaks(a, b, f, t, grid, which: int, sign: float = 1.0) -> np.ndarray:
+    """Per joint, the largest ``sign·q``, ``|q̇|`` or ``|q̈|`` of the series over a period.
+
+    ``which`` is 0, 1 or 2 for q, q̇, q̈; ``grid`` holds its raw values on the times ``t``.
+    Each grid local maximum within 1e-4 of the largest is refined by three nested
+    64-interval searches over ±1 grid step (the error shrinks by about 32² each time).
+    """
+
+    def quantity(x):
+        return np.abs(x) if which else sign * x
+
+    y = quantity(grid)
+    dt = t[1] - t[0]
+    out = y.max(axis=0)
+    for j in range(y.shape[1]):
+        col = y[:, j]
+        top = col >= out[j] - 1e-4 * abs(out[j])
+        for k in np.flatnonzero(top & (col >= np.roll(col, 1)) & (col >= np.roll(col, -1))):
+            lo, hi = t[k] - dt, t[k] + dt
+            for _ in range(3):
+                tt = np.linspace(lo, hi, 65)
+                val = quantity(_fourier_terms(a[j : j + 1], b[j : j + 1], f, tt)[which][:, 0])
+                i = int(np.argmax(val))
+                out[j] = max(out[j], float(val[i]))
+                lo, hi = tt[i] - (hi - lo) / 64, tt[i] + (hi - lo) / 64
+    return out
 
 
 def _fourier_terms(a: np.ndarray, b: np.ndarray, f: float, t: np.ndarray):
