@@ -232,3 +232,18 @@ def test_rasmc_sign_on_a_designed_base_is_refused_before_any_run(tmp_path):
     plan = plan_study(study_from_dict(study))
     sc = resolve_scenario(plan.runs[0])
     assert sc.controller["form"] == "sign" and sc.controller["c"] == 3.0
+
+
+def test_the_report_skips_a_text_axis_in_its_figures(tmp_path):
+    # A list axis is stored as JSON text (a pandas string column): not a number to draw
+    # against. numpy's issubdtype raised TypeError on pandas' string dtype before.
+    study = {
+        "study": {"scenario": "paper_example1", "set": SHORT},
+        "axis": [{"key": "outputs.metrics_window", "values": [[0.1, 0.2], [5.0, 6.0]]}],
+    }
+    outcome = run_study(study_from_dict(study), tmp_path / "out", workers=1)
+    assert outcome.table["outputs.metrics_window"].tolist() == ["[0.1, 0.2]", "[5.0, 6.0]"]
+    page = write_report(outcome.out, tmp_path / "r")
+    names = {p.name for p in page.parent.iterdir()}
+    assert "box_by_controller.png" in names and "summary.csv" in names
+    assert not [n for n in names if n.startswith("error_vs_")]

@@ -161,10 +161,13 @@ def _non_setting(table, axis: str) -> set[str]:
 
 
 def _numeric_axes(table, axes: list[str]) -> list[str]:
+    from pandas.api.types import is_bool_dtype, is_numeric_dtype
+
     out = []
     for a in axes:
         col = table[a]
-        if a != "sample" and np.issubdtype(col.dtype, np.number) and col.nunique() > 1:
+        number = is_numeric_dtype(col) and not is_bool_dtype(col)  # pandas' own dtypes too
+        if a != "sample" and number and col.nunique() > 1:
             out.append(a)
     return out
 
