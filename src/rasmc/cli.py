@@ -632,10 +632,13 @@ def _cmd_study(args: argparse.Namespace) -> int:
         )
         return EXIT_INTERRUPTED
     table = outcome.table
+    judged = f", {outcome.unhealthy} completed but unhealthy"  # rasmc run would fail them
+    if outcome.unjudged:
+        judged += f", {outcome.unjudged} without a health verdict (written by an older rasmc)"
     _say(
         args,
         f"{len(table)}/{len(outcome.plan.runs)} runs in {out / 'table.parquet'} "
-        f"({len(outcome.executed)} run now, {outcome.failed} not ok)",
+        f"({len(outcome.executed)} run now, {outcome.failed} not ok{judged})",
     )
     if not args.quiet and len(table):
         from rasmc.study.report import summary

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from rasmc.exceptions import StudyError
-from rasmc.study.runner import read_table
+from rasmc.study.runner import read_table, unhealthy_count, unjudged_count
 
 __all__ = ["closest_setting", "summary", "write_report"]
 
@@ -48,7 +48,7 @@ def _manifest(table_path: Path) -> dict:
 def _axes(table, manifest: dict) -> list[str]:
     if manifest.get("axes"):
         return [a for a in manifest["axes"] if a in table]
-    skip = {"run", "seed", "controller", "status", "error"}
+    skip = {"run", "seed", "controller", "status", "healthy", "health", "error"}
     return [
         c
         for c in table.columns
@@ -69,7 +69,12 @@ def _within(table, tolerance: float | None):
 
 
 def summary(table, tolerance: float | None = None):
-    """Per controller: runs, ok, failed, diverged, tail max|e| quantiles, fraction within.
+    """Per controller: runs, ok, healthy, failed, diverged, tail max|e| quantiles, within.
+
+    ``ok`` counts the runs that completed; ``healthy`` those of them that pass the health
+    check ``rasmc run`` applies (the table's ``healthy`` column). It is NaN for a controller
+    with a completed run that has no verdict (a table written before the column existed).
+    The error quantiles and ``within`` are over every completed run, healthy or not.
 
     Args:
         table: A study table (``read_table``).
@@ -87,11 +92,17 @@ def summary(table, tolerance: float | None = None):
         e = ok[_METRIC].to_numpy(float)
         within = _within(ok, tolerance)
         has_bound = tolerance is not None or ok["bound_ratio"].notna().any()
+        verdict = ok["healthy"] if "healthy" in ok else None
+        if verdict is None or verdict.isna().any():
+            healthy = math.nan if len(ok) else 0
+        else:
+            healthy = int(verdict.astype(bool).sum())
         rows.append(
             {
                 "controller": name,
                 "runs": len(g),
                 "ok": len(ok),
+                "healthy": healthy,
                 "failed": int((g["status"] == "failed").sum()),
                 "diverged": int((g["status"] == "diverged").sum()),
                 "median tail max|e| [rad]": float(np.median(e)) if e.size else math.nan,
@@ -147,6 +158,19 @@ def closest_setting(table, match: dict) -> tuple[dict, float, Any]:
     return best, distance, frame
 
 
+def _counts(table) -> str:
+    """``"k ok, h healthy"`` (and the runs without a verdict, if any)."""
+    ok = int((table["status"] == "ok").sum())
+    unjudged = unjudged_count(table)
+    text = f"{ok} ok, {ok - unjudged - unhealthy_count(table)} healthy"
+    if unjudged:
+        text += (
+            f", {unjudged} without a health verdict: written before the table recorded "
+            "it; run the study again in a new folder to judge them"
+        )
+    return text
+
+
 def _label(value: Any) -> str:
     if isinstance(value, float) and value.is_integer():
         return repr(value)
@@ -156,7 +180,8 @@ def _label(value: Any) -> str:
 def _non_setting(table, axis: str) -> set[str]:
     from rasmc.study.runner import METRIC_COLUMNS
 
-    skip = {"run", "seed", "status", "error", "sample", axis, *METRIC_COLUMNS}
+    skip = {"run", "seed", "status", "healthy", "health", "error", "sample", axis}
+    skip |= set(METRIC_COLUMNS)
     return skip | {c for c in table.columns if c.startswith(_METRIC + ".")}
 
 
@@ -312,7 +337,7 @@ def write_report(
         "img{max-width:100%}</style></head><body>",
         f"<h1>Study {html.escape(str(manifest.get('name', table_path.name)))}</h1>",
         f"<p>{html.escape(str(manifest.get('description', '')))}</p>",
-        f"<p>{len(table)} runs ({int((table['status'] == 'ok').sum())} ok); axes: "
+        f"<p>{len(table)} runs ({_counts(table)}); axes: "
         f"{html.escape(', '.join(axes) or '(none)')}; base scenario "
         f"{html.escape(str(manifest.get('scenario', '')))}.</p>",
         "<h2>Summary by controller</h2>",
@@ -336,6 +361,14 @@ def write_report(
         parts += [
             "<h2>Failed runs</h2>",
             failed[["run", "controller", "status", "error"]].head(50).to_html(index=False),
+        ]
+    if unhealthy_count(table):
+        bad = table[table["status"].eq("ok") & table["healthy"].eq(False).fillna(False)]
+        parts += [
+            "<h2>Unhealthy runs</h2>",
+            "<p>Completed, but <code>rasmc run</code> would fail them on its health check "
+            "(the first reason):</p>",
+            bad[["run", "controller", "health"]].head(50).to_html(index=False),
         ]
     for f in figures:
         data = base64.b64encode(f.read_bytes()).decode()

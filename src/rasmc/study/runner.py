@@ -12,6 +12,15 @@ A run that fails (a value the scenario refuses, a diverging plant, any exception
 row with ``status = "failed"`` or ``"diverged"`` and the error's text; it never stops the
 study. Only an interruption does.
 
+``status = "ok"`` says the run completed, not that it tracked: each completed run is also
+judged by the health check ``rasmc run`` applies (:func:`rasmc.scenario.run_scenario`:
+:meth:`~rasmc.results.SimulationResult.health` over ``outputs.metrics_window``, or the
+run's last sixth judged on divergence and saturation only when that window holds no
+sample). ``healthy`` is true when ``rasmc run`` would pass the run, and ``health`` holds
+the first reason when it would not (``""`` otherwise). A failed or diverged row is not
+healthy (its reason is in ``error``). Tables written before these columns existed read and
+resume as before; their rows have no verdict (``healthy`` is missing).
+
 Engines: ``workers = 1`` runs in this process; more use a ``ProcessPoolExecutor``; a Dask
 scheduler address (``tcp://HOST:PORT``) sends the same function to the cluster. Every
 run's inputs, its seed included, are fixed by the plan, so the table is the same on
@@ -123,13 +132,37 @@ def _replace_controller(objects, run: RunSpec):
     return replace(objects, controller=ctrl)
 
 
-def _metrics(scenario, result, controller) -> dict:
-    """The row's metrics from a (complete) result."""
+def _judged_window(scenario, result) -> tuple[np.ndarray, tuple[float, float] | None, bool]:
+    """The metrics window's rows, its span and whether the run is judged as settled.
+
+    As :func:`rasmc.scenario.run_scenario` does: ``outputs.metrics_window``, or the run's
+    last sixth when that window holds no sample (then only divergence and saturation are
+    judged: ``steady`` is false); the span is that of the samples inside.
+    """
     t0, t1 = scenario.metrics_window
     mask = result.window(t0, t1)
+    steady = True
     if not np.any(mask):
-        t_end = float(result.t[-1])
+        t_end = float(result.t[-1]) if result.n_steps else 0.0
         mask = result.window(t_end * 5.0 / 6.0, t_end)
+        steady = False
+    if not np.any(mask):  # no sample at all: the default window, as run_scenario's
+        return mask, None, True
+    t = result.t[mask]
+    return mask, (float(t[0]), float(t[-1])), steady
+
+
+def _health(scenario, result) -> dict:
+    """``healthy`` and ``health`` (the first reason, or ``""``): ``rasmc run``'s verdict."""
+    _, window, steady = _judged_window(scenario, result)
+    verdict = result.health(window=window, steady=steady)
+    first = verdict.reasons[0]["message"] if verdict.reasons else ""
+    return {"healthy": bool(verdict.ok), "health": first.splitlines()[0][:500] if first else ""}
+
+
+def _metrics(scenario, result, controller) -> dict:
+    """The row's metrics from a (complete) result."""
+    mask = _judged_window(scenario, result)[0]
     e_tail = np.abs(result.e[mask])
     tail = e_tail.max(axis=0)
     row: dict[str, Any] = {
@@ -168,11 +201,13 @@ def run_one(run: RunSpec, save_to: str | None = None) -> dict:
     row: dict[str, Any] = {"run": run.index, "seed": run.seed, "controller": run.controller}
     row.update(run.cells())
     row.update({k: math.nan for k in METRIC_COLUMNS})
+    row["healthy"], row["health"] = False, ""
     try:
         scenario = resolve_scenario(run, _cached_base(run))
         objects = _replace_controller(scenario.build(), run)
         result = objects.simulate(save_to=save_to)
         row.update(_metrics(scenario, result, objects.controller))
+        row.update(_health(scenario, result))
         row["status"], row["error"] = "ok", ""
     except (SimulationInterrupted, KeyboardInterrupt):
         raise
@@ -252,7 +287,8 @@ def read_table(path: str | os.PathLike):
     if p.is_dir():
         if (p / "parts").is_dir() and any((p / "parts").glob("run_*.parquet")):
             frames = [pd.read_parquet(f) for f in sorted((p / "parts").glob("run_*.parquet"))]
-            return pd.concat(frames, ignore_index=True).sort_values("run", ignore_index=True)
+            table = pd.concat(frames, ignore_index=True)
+            return _health_columns(table.sort_values("run", ignore_index=True))
         if (p / "table.parquet").exists():
             p = p / "table.parquet"
         else:
@@ -260,11 +296,44 @@ def read_table(path: str | os.PathLike):
     if not p.exists():
         raise StudyError("", f"study table not found: {str(p)!r}")
     if p.suffix == ".csv":
-        return pd.read_csv(p).sort_values("run", ignore_index=True)
+        return _health_columns(pd.read_csv(p).sort_values("run", ignore_index=True))
     try:
-        return pd.read_parquet(p).sort_values("run", ignore_index=True)
+        table = pd.read_parquet(p).sort_values("run", ignore_index=True)
     except Exception as exc:
         raise StudyError("", f"{str(p)!r} is not a study table: {exc}") from None
+    return _health_columns(table)
+
+
+_TEXT_BOOL = {"True": True, "False": False, "true": True, "false": False}
+
+
+def _health_columns(table):
+    """``healthy`` as a nullable boolean (missing for rows written before it existed)."""
+    if "healthy" in table:
+        col = table["healthy"]
+        if col.dtype == object:  # True/False with NaN (old parts), or CSV text
+            col = col.map(lambda v: _TEXT_BOOL.get(v, v) if isinstance(v, str) else v)
+        table["healthy"] = col.astype("boolean")
+    if "health" in table:
+        table["health"] = table["health"].astype(object).where(table["health"].notna(), None)
+    return table
+
+
+def unhealthy_count(table) -> int:
+    """Rows that completed (``status == "ok"``) but fail the health check."""
+    if not len(table) or "healthy" not in table:
+        return 0
+    return int((table["status"].eq("ok") & table["healthy"].eq(False)).fillna(False).sum())
+
+
+def unjudged_count(table) -> int:
+    """Completed rows with no health verdict (written before ``healthy`` existed)."""
+    if not len(table):
+        return 0
+    ok = table["status"] == "ok"
+    if "healthy" not in table:
+        return int(ok.sum())
+    return int((ok & table["healthy"].isna()).sum())
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -297,7 +366,7 @@ def _consolidate(out: Path, csv: bool, plan: StudyPlan) -> Any:
     for col in plan.columns:
         if col in table:
             table[col] = [c.get(col, v) for c, v in zip(cells, table[col], strict=True)]
-    first = ["run", "seed", "controller", "status", "error"]
+    first = ["run", "seed", "controller", "status", "healthy", "health", "error"]
     cols = [c for c in first if c in table] + [c for c in table if c not in first]
     table = table[cols]
     tmp = out / f"table.parquet.tmp{os.getpid()}"
@@ -310,12 +379,13 @@ def _consolidate(out: Path, csv: bool, plan: StudyPlan) -> Any:
 
 # ---------------------------------------------------------------------- progress
 class StudyProgress:
-    """A one-line progress report on stderr: runs done, failed, elapsed and ETA."""
+    """A one-line progress report on stderr: runs done, failed, unhealthy, elapsed, ETA."""
 
     def __init__(self, total: int, already: int = 0, stream=None, min_interval: float = 0.2):
         self.total = total
         self.done = already
         self.failed = 0
+        self.unhealthy = 0
         self._todo = total - already
         self._start = time.perf_counter()
         self.stream = stream if stream is not None else sys.stderr
@@ -325,6 +395,7 @@ class StudyProgress:
     def __call__(self, row: dict) -> None:
         self.done += 1
         self.failed += row.get("status") != "ok"
+        self.unhealthy += row.get("status") == "ok" and row.get("healthy") is False
         now = time.perf_counter()
         if self.done < self.total and now - self._last < self.min_interval:
             return
@@ -336,7 +407,8 @@ class StudyProgress:
         filled = int(round(width * self.done / max(self.total, 1)))
         self.stream.write(
             f"\r[{'#' * filled}{'-' * (width - filled)}] {self.done}/{self.total} runs, "
-            f"{self.failed} failed, elapsed {elapsed:.0f} s, ETA {eta:.0f} s "
+            f"{self.failed} failed, {self.unhealthy} unhealthy, elapsed {elapsed:.0f} s, "
+            f"ETA {eta:.0f} s "
         )
         self.stream.flush()
 
@@ -415,6 +487,10 @@ class StudyOutcome:
         table: The consolidated table (pandas DataFrame), one row per run.
         executed: Indices of the runs this call did (the others were done before).
         failed: Number of rows, over the whole table, whose status is not ``ok``.
+        unhealthy: Number of rows that completed (``ok``) but that ``rasmc run`` would fail
+            on its health check (``healthy`` false).
+        unjudged: Number of completed rows without a verdict (parts written by a version
+            before the ``healthy`` column).
     """
 
     plan: StudyPlan
@@ -422,6 +498,8 @@ class StudyOutcome:
     table: Any
     executed: list[int]
     failed: int
+    unhealthy: int = 0
+    unjudged: int = 0
 
 
 def run_study(
@@ -511,4 +589,6 @@ def run_study(
             bar.close()
         table = _consolidate(out, csv, plan)
     failed = int((table["status"] != "ok").sum()) if len(table) else 0
-    return StudyOutcome(plan, out, table, executed, failed)
+    return StudyOutcome(
+        plan, out, table, executed, failed, unhealthy_count(table), unjudged_count(table)
+    )
