@@ -9,13 +9,15 @@ calls on a small arm; here each stretch between two ABA calls is one compiled ca
 the reference (``tests/test_plant_kernel.py`` compares the two).
 
 Work array ``S`` (8, nv), rows: 0 stage ``q``, 1 stage ``v``, 2 the generalised force for
-the next ABA call, 3–4 weighted sums of ``v`` and ``a``, 5–6 stored stage values.
+the next ABA call, 3–4 weighted sums of ``v`` and ``a``, 5–6 stored stage values, 7 1 where
+a stage velocity's sign differs from the step's start (``ξ sgn`` took the other branch).
 The force is ``τ − D v − ξ ⊙ slip(v)`` with ``slip = sgn`` or ``tanh(v/ε)``.
 
 ``code`` selects the stretch: 0/1/2/3/4 RK4 (before stage 1, after ABA 1, 2, 3, final),
 10/11/12 the midpoint rule, 20/21/22/23/24 ARS(2,2,2) (explicit ABA, implicit solve,
 explicit ABA, implicit solve, final). The final stretches write ``q_new, v_new`` and return
-whether a joint with Coulomb friction may have changed the sign of its velocity.
+whether ``ξ sgn(v)`` switched on a joint with Coulomb friction: the sign at the end differs
+from the start, or a stage's does (row 7), as ``rasmc.simulation._Dynamics.crossings``.
 """
 
 from __future__ import annotations
@@ -80,6 +82,11 @@ def stage(code, q, v, a, tau, D, X, eps, h, S, q_new, v_new):  # pragma: no cove
                 v_new[i] = S[1, i] + ARS_G * h * a[i]
             continue
         S[1, i] = vs
+        s0 = (v[i] > 0.0) - (v[i] < 0.0)
+        if code == 0 or code == 10 or code == 20:
+            S[7, i] = 0.0
+        elif ((vs > 0.0) - (vs < 0.0)) != s0:
+            S[7, i] = 1.0
         if eps > 0.0:
             slip = math.tanh(vs / eps)
         else:
@@ -90,12 +97,11 @@ def stage(code, q, v, a, tau, D, X, eps, h, S, q_new, v_new):  # pragma: no cove
         S[2, i] = f
     if code != 4 and code != 12 and code != 24:
         return False
-    for i in range(nv):  # a sign change, or a grazing (as _Dynamics.crossings)
+    for i in range(nv):  # a sign change, or a stage on the other branch (a grazing)
         if X[i] > 0.0:
-            a0, a1 = abs(v[i]), abs(v_new[i])
             s0 = (v[i] > 0.0) - (v[i] < 0.0)
             s1 = (v_new[i] > 0.0) - (v_new[i] < 0.0)
-            if s0 != s1 or min(a0, a1) < abs(v_new[i] - v[i]):
+            if s0 != s1 or S[7, i] != 0.0:
                 return True
     return False
 

@@ -271,6 +271,9 @@ class _Dynamics:
         self._S = np.zeros((8, robot.nv))
         self._S0, self._S1, self._S2 = self._S[0], self._S[1], self._S[2]
         self._maybe = True  # whether the last step may hold a Coulomb sign change
+        #: The last numpy step's stage velocities (where it evaluated ``ξ sgn``), for
+        #: :meth:`crossings`; ``None`` after a compiled step (its row ``S[7]`` tells).
+        self._stages: tuple | None = ()
 
     def coords(self, q):
         return pin.difference(self.model, self.q0, q) if self.continuous else q
@@ -304,6 +307,7 @@ class _Dynamics:
         a3 = self.accel(t + hh, self.integrate(q, hh * v2), v3, tau)
         v4 = v + h * a3
         a4 = self.accel(t + h, self.integrate(q, h * v3), v4, tau)
+        self._stages = (v2, v3, v4)
         q_new = self.integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
         v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
         return q_new, v_new
@@ -321,6 +325,7 @@ class _Dynamics:
         a3 = aba(m, d, q + hh * v2, v3, tau - D * v3 - X * sign(v3))
         v4 = v + h * a3
         a4 = aba(m, d, q + h * v3, v4, tau - D * v4 - X * sign(v4))
+        self._stages = (v2, v3, v4)
         h6 = h / 6.0
         return q + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
 
@@ -332,6 +337,7 @@ class _Dynamics:
         a1 = self.accel(t, q, v, tau)
         v_mid = v + hh * a1
         a2 = self.accel(t + hh, self.integrate(q, hh * v), v_mid, tau)
+        self._stages = (v_mid,)
         return self.integrate(q, h * v_mid), v + h * a2
 
     def _rk2_lean(self, q, v, tau, h):
@@ -348,6 +354,7 @@ class _Dynamics:
             a1 = aba(m, d, q, v, tau)
             v_mid = v + hh * a1
             a2 = aba(m, d, q + hh * v, v_mid, tau)
+        self._stages = (v_mid,)
         return q + h * v_mid, v + h * a2
 
     def _compiled(self, program, q, v, tau, h):
@@ -371,6 +378,7 @@ class _Dynamics:
                 a = aba(self.model, self.data, q if k == 0 else S0, v if k == 0 else S1, S2)
             flag = f(codes[k + 1], q, v, a, tau, D, X, 0.0, h, S, q_new, v_new)
         self._maybe = flag
+        self._stages = None  # the kernel marked the stages' sign flips in S[7]
         return q_new, v_new
 
     def _solver(self, h: float):
@@ -408,6 +416,7 @@ class _Dynamics:
         i2 = pin.aba(model, data, q2, z, -D * w2)  # g_I at stage 2
         v2 = w2 + (g * h) * i2
         a2 = pin.aba(self.model, self.data, q2, v2, self._input(t + g * h, q2, v2, tau))
+        self._stages = (v2,)
         q3 = self.integrate(q, h * (dlt * v + (1.0 - dlt) * v2))
         w3 = v + h * (dlt * a1 + (1.0 - dlt) * a2 + (1.0 - g) * i2)
         i3 = pin.aba(model, data, q3, z, -D * w3)
@@ -425,6 +434,7 @@ class _Dynamics:
         i2 = aba(model, data, q2, z, minus_D * w2)  # g_I at stage 2
         v2 = w2 + gh * i2
         a2 = aba(m0, d0, q2, v2, tau - X * sign(v2))
+        self._stages = (v2,)
         q3 = q + hd * v + hd1 * v2
         w3 = v + hd * a1 + hd1 * a2 + hg1 * i2
         i3 = aba(model, data, q3, z, minus_D * w3)
@@ -438,6 +448,7 @@ class _Dynamics:
         if integrator == "rk2":
             return self.rk2(t, q, v, tau, h)
         a = self.accel(t, q, v, tau)
+        self._stages = ()  # the force is evaluated at the step's start only
         if integrator == "euler":
             return self.integrate(q, h * v), v + h * a
         v_new = v + h * a  # semi-implicit (symplectic) Euler
@@ -458,57 +469,72 @@ class _Dynamics:
         return None
 
     def crossings(self, v0, v1) -> np.ndarray:
-        """Joints with Coulomb friction whose velocity may have changed sign in a step.
+        """Joints with Coulomb friction whose ``ξ sgn(v)`` switched in the step just made.
 
-        The velocity came closer to zero than its change over the step: it may have touched
-        zero and come back (a grazing); a sign that differs at the ends is such a case too
-        (then ``|v₁ − v₀| = |v₀| + |v₁|``), as is one end at zero.
+        ``v0, v1``: that step's start and end velocity. A joint is marked where its sign
+        at the end differs from the start (a sign change; an end at zero counts), or where
+        a stage of the step evaluated the friction at a velocity of another sign than the
+        start's: the step took both branches of ``sgn``, its error is ``O(h)`` as at a
+        sign change. Without a sign change at the ends that is a *grazing*: the velocity
+        came to zero and turned back (or a stage overshot zero just before a change).
+        A velocity that only approaches zero, or passes it in a later step, is not marked.
         """
-        maybe = np.minimum(np.abs(v0), np.abs(v1)) < np.abs(v1 - v0)
-        return self.coulomb_joints & maybe
+        s0 = np.sign(v0)
+        switched = s0 != np.sign(v1)
+        if self._stages is None:  # a compiled step: the kernel marked its stages' flips
+            switched |= self._S[7] != 0.0
+        else:
+            for w in self._stages:
+                switched |= np.sign(w) != s0
+        return self.coulomb_joints & switched
 
     def chattering(self, t: float) -> bool:
         """Whether a Coulomb joint's velocity changed sign less than CHATTER_WINDOW ago."""
         return self.has_coulomb and t - self._last_any < CHATTER_WINDOW
 
     def crossed(self, v0, v1) -> bool:
-        """Whether a joint with Coulomb friction may have changed sign (:meth:`crossings`)."""
+        """Whether the step just made switched a joint's ``ξ sgn(v)`` (:meth:`crossings`)."""
         return bool(self.crossings(v0, v1).any())
 
     def advance(self, integrator: str, t, q, v, tau, h, depth: int):
-        """One plant step; a step across a Coulomb sign change is refined (:meth:`_locate`).
+        """One plant step; a step in which ``ξ sgn(v)`` switches is refined (:meth:`_locate`).
 
         A joint held by friction changes sign at every step (the ``sgn`` model chatters):
         a sign change less than :data:`CHATTER_WINDOW` after another one of the same joint
         is not refined, and at most :attr:`budget` steps are refined per control period
-        (the simulator resets it).
+        (the simulator resets it). Only a sign change of the (refined) step's end velocity
+        counts as one: a grazing is refined but does not start the window.
         """
         q1, v1 = self.step(integrator, t, q, v, tau, h)
         if depth and self.has_coulomb and self._maybe:  # (a compiled step tells)
-            crossing = self.crossings(v, v1)
+            switched = self.crossings(v, v1)
+            if not switched.any():
+                return q1, v1
             # A joint that changed sign less than CHATTER_WINDOW ago is chattering (held by
             # friction, or switched by the controller), not crossing: not refined.
-            fresh = crossing & (t - self.last_crossing > CHATTER_WINDOW)
-            self.last_crossing[crossing] = t
-            if crossing.any():
-                self._last_any = t
+            fresh = switched & (t - self.last_crossing > CHATTER_WINDOW)
             if self.budget > 0 and fresh.any():
                 self.budget -= 1
-                return self._locate(integrator, t, q, v, tau, h, depth)
+                q1, v1 = self._locate(integrator, t, q, v, tau, h, depth)
+            changed = self.coulomb_joints & (np.sign(v) != np.sign(v1))
+            if changed.any():
+                self.last_crossing[changed] = t
+                self._last_any = t
         return q1, v1
 
     def _locate(self, integrator: str, t, q, v, tau, h, depth: int):
-        """Integrate a step that contains a sign change by halving it ``depth`` times.
+        """Integrate a step in which ``ξ sgn(v)`` switches by halving it ``depth`` times.
 
-        Only the half that contains the change is halved again (a chain, ``2·depth``
-        steps), so the jump of ``ξ sgn(v)`` costs an error of the order of ``h / 2^depth``
-        instead of ``h``.
+        Only the half in which it switches (:meth:`crossed`: the sign changes, or a stage
+        takes the other branch) is halved again; the other half is one step (a chain,
+        ``2·depth`` steps). The step that holds the switch is ``h / 2^depth`` long, so the
+        jump of ``ξ sgn(v)`` costs an error of the order of ``h / 2^depth`` instead of ``h``.
         """
         if depth == 0:
             return self.step(integrator, t, q, v, tau, h)
         hh = 0.5 * h
         qm, vm = self.step(integrator, t, q, v, tau, hh)
-        if self.crossed(v, vm):  # the change is in the first half
+        if self.crossed(v, vm):  # the switch is in the first half
             qm, vm = self._locate(integrator, t, q, v, tau, hh, depth - 1)
             return self.step(integrator, t + hh, qm, vm, tau, hh)
         return self._locate(integrator, t + hh, qm, vm, tau, hh, depth - 1)
