@@ -67,6 +67,8 @@ def test_compiled_step_is_the_numpy_step(scheme, name, friction):
         if fast.has_coulomb:
             flags.append(fast._maybe)
             assert fast._maybe == bool(slow.crossings(v, v2).any())
+            # Joint by joint: the kernel's stage sign flips (row S[7]) are the numpy stages'.
+            np.testing.assert_array_equal(fast.crossings(v, v1), slow.crossings(v, v2))
     if fast.has_coulomb:
         assert any(flags) and not all(flags)  # both answers were exercised
 

@@ -197,7 +197,9 @@ class Plant:
         }
 
 
-def damping_rate(robot: Robot, samples: int = 8, seed: int = 0) -> float:
+def damping_rate(
+    robot: Robot, samples: int = 8, seed: int = 0, coulomb_smoothing: float = 0.0
+) -> float:
     r"""The plant's fastest viscous decay rate ``λ = max_q λ_max(M(q)⁻¹ D)`` [1/s].
 
     ``D = diag(damping)`` from the URDF. An explicit method is stable on a plant step ``h``
@@ -205,8 +207,14 @@ def damping_rate(robot: Robot, samples: int = 8, seed: int = 0) -> float:
     ``λ`` large (xarm7's wrist ≈ 1.5·10⁴ 1/s). Estimated on the reference posture, the
     neutral one and ``samples`` seeded random configurations (an estimate: it selects the
     method, and the implicit one is stable whatever ``λ``).
+
+    With ``coulomb_smoothing = ε > 0`` the smoothed friction ``ξ tanh(v/ε)`` acts at rest as
+    a damping ``ξ/ε`` (its slope): ``D = diag(damping + ξ/ε)`` (Panda's joint 7, ``ξ = 0.4``,
+    ``ε = 10⁻³``: ``λ ≈ 6·10⁴ 1/s``).
     """
     damping = np.array(robot.model.damping, float)
+    if coulomb_smoothing > 0:
+        damping = damping + np.array(robot.model.friction, float) / coulomb_smoothing
     if not np.any(damping > 0):
         return 0.0
     rng = np.random.default_rng(seed)
@@ -620,25 +628,34 @@ def plant_steps(
     """The plant's integration for one control period: ``(method, substeps, λ)``.
 
     ``"auto"`` chooses from the plant (see :func:`simulate`): the midpoint rule (RK2), one
-    step per period, while ``T λ ≤`` :data:`RK2_MAX_RATE` (``λ`` from :func:`damping_rate`)
-    and the plant has no ``sgn`` Coulomb friction; RK4 with ``⌈T λ⌉`` steps while
-    ``T λ ≤ 4``; otherwise the implicit-damping ARS(2,2,2) with :data:`IMEX_SUBSTEPS` steps.
-    Given ``substeps`` are kept.
+    step per period, while ``T λ ≤`` :data:`RK2_MAX_RATE` (``λ`` from :func:`damping_rate`,
+    with the slope ``ξ/ε`` of smoothed friction) and the plant has no ``sgn`` Coulomb
+    friction; RK4 with ``⌈T λ⌉`` steps while ``T λ ≤ 4``; otherwise the implicit-damping
+    ARS(2,2,2) with :data:`IMEX_SUBSTEPS` steps, unless the smoothed friction's slope alone
+    makes ``T λ_ε > 4``: ARS treats only the damping implicitly (the friction is in its
+    explicit part), so that stiffness takes RK4 with ``⌈T λ⌉`` steps. Given ``substeps``
+    are kept.
     """
-    lam = max(damping_rate(r) for r in (plant.robot, *(ev.robot for ev in plant.events)))
-    rate = control_period * lam
     robots = (plant.robot, *(ev.robot for ev in plant.events))
-    sgn = not plant.coulomb_smoothing and any(np.any(np.asarray(r.model.friction)) for r in robots)
+    eps = plant.coulomb_smoothing
+    lam = max(damping_rate(r, coulomb_smoothing=eps) for r in robots)
+    rate = control_period * lam
+    explicit = 0.0  # the part that no scheme here treats implicitly: smoothed friction
+    if eps:
+        explicit = control_period * max(
+            damping_rate(r.with_friction(damping=0.0), coulomb_smoothing=eps) for r in robots
+        )
+    sgn = not eps and any(np.any(np.asarray(r.model.friction)) for r in robots)
     if integrator == "auto":
         smooth = rate <= RK2_MAX_RATE and not sgn
-        integrator = "rk2" if smooth else "rk4" if rate <= 4.0 else "imex"
+        integrator = "rk2" if smooth else "rk4" if rate <= 4.0 or explicit > 4.0 else "imex"
     if substeps is None:
         if integrator == "rk2":
             substeps = max(1, math.ceil(rate / RK2_MAX_RATE - 1e-9))
         elif integrator == "rk4":
             substeps = max(1, math.ceil(control_period * lam - 1e-9))
         elif integrator == "imex":
-            substeps = IMEX_SUBSTEPS
+            substeps = max(IMEX_SUBSTEPS, math.ceil(explicit - 1e-9))
         else:
             substeps = max(10, math.ceil(2.0 * control_period * lam))
     return integrator, int(substeps), lam
@@ -751,7 +768,8 @@ def simulate(
         integrator: ``"auto"`` (default), ``"rk4"``, ``"rk2"``, ``"imex"``, ``"euler"`` or
             ``"semi_implicit_euler"``.
         crossing_depth: Halvings of a step across a Coulomb sign change (default
-            :data:`CROSSING_DEPTH` for ``"auto"`` and ``"imex"``, 0 otherwise).
+            :data:`CROSSING_DEPTH` for ``"auto"`` and ``"imex"`` with ``sgn`` friction, 0
+            otherwise: with ``coulomb_smoothing`` there is no jump).
         max_velocity: A joint speed above this [rad/s] means divergence. Default:
             ``50 × max(velocity limit, 1)`` per joint.
         check_reference: Refuse a reference (from :mod:`rasmc.trajectories`) that leaves
@@ -806,8 +824,9 @@ def simulate(
     integrator, substeps, lam = plant_steps(plant, control_period, integrator, substeps)
     if plant.engine == "mujoco":  # MuJoCo's implicitfast (first order): 10 kHz by default
         integrator, substeps = "mujoco_implicitfast", MUJOCO_SUBSTEPS if given is None else given
-    if crossing_depth is None:
-        crossing_depth = CROSSING_DEPTH if requested in ("auto", "imex") else 0
+    if crossing_depth is None:  # smoothed friction has no jump to locate
+        located = requested in ("auto", "imex") and not plant.coulomb_smoothing
+        crossing_depth = CROSSING_DEPTH if located else 0
     depth = int(crossing_depth) if integrator in ("rk4", "rk2", "imex") else 0
     nq, nv = true0.nq, true0.nv
     n_steps = int(round(duration / control_period))
