@@ -13,8 +13,10 @@ instead, with an amplitude set by the step, so no fixed-step run converges there
 20 and 40 steps differ by 2e-4 rad on Panda, 9e-4 rad on xarm7). Those cases are checked
 with the Coulomb term smoothed (``coulomb_smoothing``) or, for xarm7's stiff wrist, with
 its URDF damping alone; with the sgn term they are checked to run without divergence.
-On Example 1, a grazing of joint 1's velocity with zero at t ≈ 1.52 s (after these runs)
-makes even two fine references differ by ~9e-5 rad afterwards.
+On Example 1, joint 1 sticks from t ≈ 1.522 s (after these runs); it leaves when the
+controller's ``sgn(v)`` regressor samples the sgn model's chatter on the other side, so fine
+references leave at 1.533 s (RK4-40 and RK4-160, 12–16 halvings) or 1.542 s (RK4-80) and
+differ by up to 8e-4 rad afterwards.
 """
 
 from __future__ import annotations

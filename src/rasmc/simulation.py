@@ -742,7 +742,9 @@ def simulate(
       (:func:`damping_rate`) is slow, ``T λ ≤`` :data:`RK2_MAX_RATE` (UR5: 5e-7 rad from
       the fine reference over 4 s);
     - RK4 (fourth order) where the plant has ``sgn`` friction, or ``λ`` is faster:
-      ``max(1, ⌈T λ⌉)`` steps per period while ``T λ ≤ 4``;
+      ``max(1, ⌈T λ⌉)`` steps per period while ``T λ ≤ 4``, and whatever ``T λ`` where the
+      slope ``ξ/ε`` of smoothed friction (counted in ``λ``) alone makes it exceed 4 (the
+      implicit scheme treats only the damping implicitly);
     - otherwise ``"imex"``: ARS(2,2,2), second order, with the viscous damping implicit
       (``(M + γ h D)`` solved by ABA on a model whose armature carries ``γ h D``), stable
       whatever the damping, :data:`IMEX_SUBSTEPS` steps per period;
