@@ -15,7 +15,7 @@ with the Coulomb term smoothed (``coulomb_smoothing``) or, for xarm7's stiff wri
 its URDF damping alone; with the sgn term they are checked to run without divergence.
 On Example 1, joint 1 sticks from t ≈ 1.522 s (after these runs); it leaves when the
 controller's ``sgn(v)`` regressor samples the sgn model's chatter on the other side, so fine
-references leave at 1.533 s (RK4-40 and RK4-160, 12–16 halvings) or 1.542 s (RK4-80) and
+references leave at 1.531–1.533 s (RK4-160, RK4-40; 12–16 halvings) or 1.542 s (RK4-80) and
 differ by up to 8e-4 rad afterwards.
 """
 
