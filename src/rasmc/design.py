@@ -301,6 +301,16 @@ def sampled_slope_limit(m, b, T: float) -> np.ndarray:
     return np.where(x < 1e-4, small, damped)
 
 
+def _own_parameter(par, column: str) -> int | None:
+    """The base parameter that is the regressor column ``column`` alone, or ``None``."""
+    try:
+        col = par.regressor.index(column)
+    except RasmcError:
+        return None
+    own = [k for k in np.flatnonzero(par.matrix[col]) if np.count_nonzero(par.matrix[:, k]) == 1]
+    return own[0] if len(own) == 1 and np.count_nonzero(par.matrix[col]) == 1 else None
+
+
 def viscous_pinning(partition: Partition, b) -> tuple[np.ndarray, np.ndarray]:
     """Which viscous-friction estimates the design holds at their nominal value.
 
@@ -325,19 +335,11 @@ def viscous_pinning(partition: Partition, b) -> tuple[np.ndarray, np.ndarray]:
     pinned = np.zeros(len(est), bool)
     joints = np.zeros(robot.nv, bool)
     for i, dof in enumerate(robot.dof_names):
-        if not b[i] > 0:
-            continue
-        try:
-            col = par.regressor.index(f"{dof}.viscous")
-        except RasmcError:
-            continue
-        own = [
-            k for k in np.flatnonzero(par.matrix[col]) if np.count_nonzero(par.matrix[:, k]) == 1
-        ]
-        if len(own) != 1 or np.count_nonzero(par.matrix[col]) != 1:
-            continue  # mixed with other parameters: nothing to hold
-        if own[0] in est:
-            pinned[est.index(own[0])] = True
+        own = _own_parameter(par, f"{dof}.viscous") if b[i] > 0 else None
+        if own is None:
+            continue  # undamped, or mixed with other parameters: nothing to hold
+        if own in est:
+            pinned[est.index(own)] = True
         joints[i] = True
     return pinned, joints
 
@@ -360,15 +362,9 @@ def coulomb_pinning(partition: Partition) -> np.ndarray:
     est = [par.index(n) for n in partition.estimated]
     pinned = np.zeros(len(est), bool)
     for dof in par.regressor.robot.dof_names:
-        try:
-            col = par.regressor.index(f"{dof}.coulomb")
-        except RasmcError:
-            continue
-        own = [
-            k for k in np.flatnonzero(par.matrix[col]) if np.count_nonzero(par.matrix[:, k]) == 1
-        ]
-        if len(own) == 1 and np.count_nonzero(par.matrix[col]) == 1 and own[0] in est:
-            pinned[est.index(own[0])] = True
+        own = _own_parameter(par, f"{dof}.coulomb")
+        if own is not None and own in est:
+            pinned[est.index(own)] = True
     return pinned
 
 
