@@ -173,3 +173,16 @@ def paper_Y_E(q, v, a) -> np.ndarray:
 def paper_Y_R(v) -> np.ndarray:
     """The friction columns ``[v1 v2 ξ1 ξ2]`` (shape (2, 4))."""
     return np.array([[v[0], 0.0, np.sign(v[0]), 0.0], [0.0, v[1], 0.0, np.sign(v[1])]])
+
+
+def command_strings(tree):
+    """Every str and bytes value in a decoded meshcat command tree (keys included)."""
+    if isinstance(tree, (str, bytes)):
+        yield tree
+    elif isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from command_strings(k)
+            yield from command_strings(v)
+    elif isinstance(tree, (list, tuple)):
+        for v in tree:
+            yield from command_strings(v)

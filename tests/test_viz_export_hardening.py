@@ -27,6 +27,7 @@ import umsgpack
 
 import rasmc
 from _browser import Browser
+from helpers import command_strings
 from rasmc import viz
 from rasmc.urdf_checks import MissingMeshWarning
 from rasmc.viz.assets import PLACEHOLDER_IMAGE, AssetGuard, allowed_roots
@@ -163,19 +164,6 @@ def decode_commands(page: str) -> list[dict]:
     return [umsgpack.unpackb(base64.b64decode(p)) for p in payloads]
 
 
-def strings(tree):
-    """Every str and bytes value in a decoded command tree."""
-    if isinstance(tree, (str, bytes)):
-        yield tree
-    elif isinstance(tree, dict):
-        for k, v in tree.items():
-            yield from strings(k)
-            yield from strings(v)
-    elif isinstance(tree, (list, tuple)):
-        for v in tree:
-            yield from strings(v)
-
-
 def data_uri_bytes(uri: str) -> bytes:
     assert uri.startswith("data:image/"), uri[:40]
     return base64.b64decode(uri.split(",", 1)[1])
@@ -297,7 +285,7 @@ def test_images_inside_are_embedded_and_outside_ones_are_not_read(site, exported
     # URI (decoded), nor in the page's own text.
     secrets = (SECRET, SECRET_ABS, SECRET_URI, MTL_MARKER.encode())
     uris = 0
-    for value in strings(exported["commands"]):
+    for value in command_strings(exported["commands"]):
         raw = value if isinstance(value, bytes) else value.encode()
         if raw.startswith(b"data:"):
             raw = base64.b64decode(raw.split(b",", 1)[1])

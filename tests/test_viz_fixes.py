@@ -12,6 +12,7 @@ import pytest
 import umsgpack
 
 import rasmc
+from helpers import command_strings
 from rasmc import viz
 from rasmc.viz.assets import PLACEHOLDER_IMAGE
 
@@ -59,24 +60,16 @@ COLOURED_URDF = """<robot name="arm">
 """
 
 
-def _strings(tree):
-    """Every str and bytes value of a decoded meshcat command tree."""
-    if isinstance(tree, (str, bytes)):
-        yield tree.decode("latin-1") if isinstance(tree, bytes) else tree
-    elif isinstance(tree, dict):
-        for k, v in tree.items():
-            yield from _strings(k)
-            yield from _strings(v)
-    elif isinstance(tree, (list, tuple)):
-        for v in tree:
-            yield from _strings(v)
-
-
 def _page_text(page: str) -> str:
     """The page with its meshcat commands (base64 msgpack) decoded into their strings."""
     payloads = re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"', page)
     decoded = [umsgpack.unpackb(base64.b64decode(p)) for p in payloads]
-    return page + "\n".join(s for c in decoded for s in _strings(c))
+    text = (
+        s.decode("latin-1") if isinstance(s, bytes) else s
+        for c in decoded
+        for s in command_strings(c)
+    )
+    return page + "\n".join(text)
 
 
 @pytest.fixture
