@@ -152,3 +152,24 @@ def test_auto_resolves_stiff_smoothed_friction_within_the_contract(panda):
 
     fine = run(integrator="rk4", substeps=80)
     assert np.abs(run().q - fine.q).max() <= 1e-4
+
+
+def test_auto_says_when_smoothed_friction_makes_the_run_slow():
+    # xarm7's light wrist with xi tanh(v/eps), eps = 0.01: RK4 at ~760 steps a period is what
+    # integrates it stably (the implicit scheme treats only the damping); a user is told.
+    import warnings
+
+    import rasmc
+    from rasmc.controllers import ComputedTorque
+    from rasmc.simulation import Plant, simulate
+    from rasmc.trajectories import Constant
+
+    robot = rasmc.load_robot("xarm7")
+    ctrl = ComputedTorque(robot, kp=9.0, kd=6.0)
+    ref = Constant(robot.reference_coordinates)
+    with pytest.warns(UserWarning, match=r"only RK4 at \d+ steps per control period"):
+        res = simulate(ctrl, Plant(robot, coulomb_smoothing=0.01), ref, 0.002)
+    assert res.scenario["integrator"] == "rk4" and res.scenario["substeps"] > 200
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # sgn friction: the implicit scheme, no warning
+        simulate(ctrl, Plant(robot), ref, 0.002)

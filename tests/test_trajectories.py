@@ -488,3 +488,6 @@ def test_an_exciting_trajectory_at_margin_one_touches_its_limits_and_passes_the_
             ]
         ).max(axis=0)
         assert np.all(reach > 1.0 - 1e-6) and np.all(reach <= 1.0 + 1e-9)
+    two_link = rasmc.load_robot("two_link")  # joint 2's range binds: touched to round-off
+    for seed in range(3):
+        check_limits(FourierSeries.exciting(two_link, margin=1.0, seed=seed), two_link)

@@ -622,6 +622,10 @@ def _as_configuration(robot: Robot, x, what: str) -> np.ndarray:
     )
 
 
+#: Above this many plant steps per control period, ``"auto"`` warns that the run is slow.
+SLOW_SUBSTEPS = 200
+
+
 def plant_steps(
     plant: Plant, control_period: float, integrator: str = "auto", substeps: int | None = None
 ) -> tuple[str, int, float]:
@@ -824,6 +828,18 @@ def simulate(
         )
     requested = integrator
     integrator, substeps, lam = plant_steps(plant, control_period, integrator, substeps)
+    if requested == "auto" and given is None and substeps > SLOW_SUBSTEPS:
+        eps = plant.coulomb_smoothing
+        warnings.warn(
+            f"integrator 'auto': the smoothed friction xi tanh(v/eps) with eps = {eps:g} rad/s "
+            f"makes the plant stiff (lambda = {lam:.3g} 1/s), and only RK4 at {substeps} steps "
+            f"per control period integrates it stably: a run costs about {substeps}x a plain "
+            "one. The implicit scheme does not treat this friction; a larger "
+            "coulomb_smoothing (its slope xi/eps is the stiffness) or eps = 0 (sgn friction, "
+            "located sign changes) is far faster.",
+            UserWarning,
+            stacklevel=2,
+        )
     if plant.engine == "mujoco":  # MuJoCo's implicitfast (first order): 10 kHz by default
         integrator, substeps = "mujoco_implicitfast", MUJOCO_SUBSTEPS if given is None else given
     if crossing_depth is None:  # smoothed friction has no jump to locate

@@ -655,7 +655,8 @@ class FourierSeries(Reference):
         mid = 0.5 * (np.where(bounded, lim.lower, 0.0) + np.where(bounded, lim.upper, 0.0))
         offset = np.where(bounded, mid - 0.5 * scale * (p_max + p_min), cen)
         lo_q, hi_q = offset + scale * p_min, offset + scale * p_max
-        out = (lo_q < lim.lower) | (hi_q > lim.upper)
+        tol = _LIMIT_RTOL * np.maximum(1.0, np.abs(np.where(bounded, lim.upper - lim.lower, 0.0)))
+        out = ~bounded & ((lo_q < lim.lower - tol) | (hi_q > lim.upper + tol))  # a centred one
         if np.any(out):
             i = int(np.flatnonzero(out)[0])
             raise ConfigurationError(
