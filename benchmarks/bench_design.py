@@ -11,22 +11,13 @@ compare across machines. The target is one design ≤ 0.2 s.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+
+from _timing import median_time
 
 import rasmc
 from rasmc.controllers import RobustAdaptiveSMC
 from rasmc.design import design
 from rasmc.trajectories import MinimumJerk
-
-
-def median_time(fn, repeat: int) -> float:
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples)
 
 
 def main() -> None:

@@ -22,8 +22,9 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from _timing import median_time
 
 XARM7 = {
     "name": "xarm7_bench",
@@ -77,15 +78,6 @@ print(time.perf_counter() - t0)
 namespace: dict = {"sys": sys}
 exec(OLD, namespace)  # the same two functions here and in the cold runs
 old_way, new_way = namespace["old_way"], namespace["new_way"]
-
-
-def median_time(fn, repeat: int) -> float:
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples)
 
 
 def cold_time(saved: Path, way: str, out: Path, repeat: int) -> float:

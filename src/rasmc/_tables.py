@@ -49,6 +49,7 @@ __all__ = [
     "read_toml",
     "rule",
     "shipped_file",
+    "shipped_path",
     "show",
     "thaw",
     "tomllib",
@@ -255,6 +256,11 @@ def shipped(package: str) -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def shipped_path(package: str, name: str) -> Path:
+    """The path of the shipped file ``name`` (see :func:`shipped`) of ``package``."""
+    return Path(str(resources.files(package).joinpath("presets", f"{name}.toml")))
+
+
 def shipped_file(
     source: str | os.PathLike,
     package: str,
@@ -272,7 +278,7 @@ def shipped_file(
     is_name = isinstance(source, str) and not text.endswith(".toml")
     if is_name and "/" not in text and os.sep not in text:
         if text in names:
-            return Path(str(resources.files(package).joinpath("presets", f"{text}.toml")))
+            return shipped_path(package, text)
         if not path.exists():
             msg = f"{text!r} is neither a {kind[2]} file nor {kind[0]}{close_match(text, names)}"
             raise error("", f"{msg}; {kind[1]}: {', '.join(names)}")

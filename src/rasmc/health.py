@@ -215,7 +215,7 @@ def _layer_reasons(result, phi, window, names) -> list[dict]:
         k0 = int(ins[-1]) + 1 if ins.size else 0  # the final excursion: rows k0 .. end
         if len(t) - k0 < LAYER_MIN_SAMPLES or float(t[-1] - t[k0]) < min_time:
             continue
-        t_out = float(t[k0])
+        t_out, least = float(t[k0]), float(np.min(np.abs(result.S[k0:, j])))
         if ins.size:
             what = f"leaves the boundary layer at t = {t_out:.3f} s and stays out to the end"
         else:
@@ -225,10 +225,10 @@ def _layer_reasons(result, phi, window, names) -> list[dict]:
                 "cause": "layer",
                 "joint": names[j],
                 "t": t_out,
-                "value": float(np.min(np.abs(result.S[k0:, j]))),
+                "value": least,
                 "limit": float(phi_v[j]),
                 "message": f"s of {names[j]!r} {what} (t = {t[-1]:.3f} s), "
-                f"|s| >= {np.min(np.abs(result.S[k0:, j])):.3g} > phi = {phi_v[j]:.3g}: "
+                f"|s| >= {least:.3g} > phi = {phi_v[j]:.3g}: "
                 "the switching gain delta is too small for the model error, or the sampled "
                 "loop chatters",
             }

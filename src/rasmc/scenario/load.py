@@ -10,7 +10,16 @@ from typing import Any
 
 from pydantic import PrivateAttr
 
-from rasmc._tables import check, dump_toml, read_toml, shipped, shipped_file, show, tomllib
+from rasmc._tables import (
+    check,
+    dump_toml,
+    read_toml,
+    shipped,
+    shipped_file,
+    shipped_path,
+    show,
+    tomllib,
+)
 from rasmc.exceptions import ScenarioError
 from rasmc.scenario.schema import ScenarioModel
 
@@ -29,7 +38,7 @@ def preset_path(name: str) -> Path:
     if name not in list_presets():
         msg = f"no preset scenario named {name!r}; presets: {', '.join(list_presets())}"
         raise ScenarioError("", msg)
-    return shipped_file(name, "rasmc", _KIND, ScenarioError)
+    return shipped_path("rasmc", name)
 
 
 def _read(path: Path) -> dict:

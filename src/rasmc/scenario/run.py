@@ -20,7 +20,7 @@ import numpy as np
 from rasmc.exceptions import SimulationError
 from rasmc.scenario.load import Scenario, load_scenario
 
-__all__ = ["ScenarioRun", "run_scenario"]
+__all__ = ["ScenarioRun", "judged_window", "run_scenario"]
 
 
 @dataclass
@@ -96,12 +96,25 @@ class ScenarioRun:
         return "\n".join([title, *body, *notes])
 
 
+def judged_window(scenario: Scenario, result) -> tuple[float, float, bool]:
+    """The window ``rasmc run`` judges a result over: ``(t0, t1, own)``.
+
+    ``outputs.metrics_window``, or, for a run that holds no sample of it (a shortened run),
+    the run's last sixth: then ``own`` is false and only divergence and saturation are
+    judged (:meth:`~rasmc.results.SimulationResult.health`'s ``steady``).
+    """
+    t0, t1 = scenario.metrics_window
+    if result.n_steps and not np.any(result.window(t0, t1)):
+        t_end = float(result.t[-1])
+        return t_end * 5.0 / 6.0, t_end, False
+    return t0, t1, True
+
+
 def _metrics(scenario: Scenario, result, controller, wall: float) -> dict:
     m: dict[str, Any] = {}
     if result.n_steps:
-        t0, t1 = scenario.metrics_window
-        if not np.any(result.window(t0, t1)):
-            t0, t1 = float(result.t[-1]) * 5.0 / 6.0, float(result.t[-1])  # a shortened run
+        t0, t1, own = judged_window(scenario, result)
+        if not own:
             m["window_fallback"] = list(scenario.metrics_window)
         m["whole_run"], m["window"] = result.metrics(), result.metrics(t0, t1)
         if getattr(controller, "phi", None) is not None:

@@ -28,12 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from rasmc._tables import tomllib
 from rasmc.exceptions import ScenarioError, StudyError
-
-try:
-    import tomllib
-except ImportError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 from rasmc.study.schema import CONTROLLER_KINDS, AxisSpec, StudySpec, load_study
 
 __all__ = [

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from rasmc._tables import shipped, shipped_file
+from rasmc._tables import shipped, shipped_path
 from rasmc.exceptions import StudyError
 
 __all__ = ["list_studies", "study_path"]
@@ -23,4 +23,4 @@ def study_path(name: str) -> Path:
     """
     if name not in list_studies():
         raise StudyError("", f"no shipped study named {name!r}; studies: {list_studies()}")
-    return shipped_file(name, "rasmc.study", ("", "", ""), StudyError)
+    return shipped_path("rasmc.study", name)

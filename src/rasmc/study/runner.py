@@ -135,17 +135,13 @@ def _replace_controller(objects, run: RunSpec):
 def _judged_window(scenario, result) -> tuple[np.ndarray, tuple[float, float] | None, bool]:
     """The metrics window's rows, its span and whether the run is judged as settled.
 
-    As :func:`rasmc.scenario.run_scenario` does: ``outputs.metrics_window``, or the run's
-    last sixth when that window holds no sample (then only divergence and saturation are
-    judged: ``steady`` is false); the span is that of the samples inside.
+    The window :func:`rasmc.scenario.run.judged_window` gives ``rasmc run``; the span is
+    that of the samples inside.
     """
-    t0, t1 = scenario.metrics_window
+    from rasmc.scenario.run import judged_window
+
+    t0, t1, steady = judged_window(scenario, result)
     mask = result.window(t0, t1)
-    steady = True
-    if not np.any(mask):
-        t_end = float(result.t[-1]) if result.n_steps else 0.0
-        mask = result.window(t_end * 5.0 / 6.0, t_end)
-        steady = False
     if not np.any(mask):  # no sample at all: the default window, as run_scenario's
         return mask, None, True
     t = result.t[mask]
