@@ -183,25 +183,27 @@ def _found_folders(xml: str, urdf_dir: Path | None, package_dirs: Iterable[str])
     """The folder of each relative mesh that the loader found in a package folder.
 
     ``Robot.from_urdf`` looks a relative mesh path up in the URDF's folder, then in the
-    package folders, and keeps it inside the folder it was found in; the view may read from
-    the mesh's own folder (not the whole package folder).
+    package folders, and keeps it inside the folder it was found in; this asks the
+    loader's own lookup (:func:`rasmc.urdf_checks._locate`) and gives the view the mesh's
+    own folder (not the whole package folder).
     """
+    from rasmc.exceptions import MeshPathError
+    from rasmc.urdf_checks import _locate
+
     try:
         root = ET.fromstring(xml)
     except ET.ParseError:
         return []
+    base = None if urdf_dir is None else urdf_dir.resolve()
+    dirs = [Path(d).resolve() for d in package_dirs]
     out = []
     for mesh in root.iter("mesh"):
-        uri = mesh.get("filename", "")
-        if not uri or "://" in uri or os.path.isabs(uri) or ".." in Path(uri).parts:
+        try:
+            target, _, own = _locate(mesh.get("filename", ""), "", base, dirs, (), dirs)
+        except MeshPathError:  # refused by the loader as well
             continue
-        if urdf_dir is not None and (urdf_dir / uri).exists():
-            continue
-        for d in package_dirs:
-            found = (Path(d) / uri).resolve()
-            if found.is_file() and _inside(found, [Path(d).resolve()]):
-                out.append(found.parent)
-                break
+        if own is not None and own != base and target is not None:
+            out.append(target.resolve().parent)
     return out
 
 
