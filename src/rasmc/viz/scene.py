@@ -382,13 +382,14 @@ class _Kinematics:
             pts.append(pin.updateFramePlacement(self.model, self.data, self.frame_id).translation)
         return np.array(pts).T
 
-    def extent_points(self, qs: np.ndarray) -> np.ndarray:
+    def extent_points(self, qs: np.ndarray, key: np.ndarray | None = None) -> np.ndarray:
         """Points ``(3, M)`` [m] whose bounding box holds the robot over ``qs`` ``(N, nq)``.
 
-        The joint origins, the end-effector and the corners of every visual geometry's
-        local bounding box, placed at each configuration.
+        The joint origins, the end-effector (``key``: :meth:`key_points` of ``qs``, if the
+        caller has them) and the corners of every visual geometry's local bounding box,
+        placed at each configuration.
         """
-        pts = [self.key_points(qs)]
+        pts = [self.key_points(qs) if key is None else key]
         corners = self._local_corners()
         if corners:
             for q in qs:

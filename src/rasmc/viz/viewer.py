@@ -285,8 +285,8 @@ class Viewer:
         (:func:`_camera_view` about the origin). :attr:`camera` keeps the view centred on
         the robot's bounding box, which :func:`~rasmc.viz.export_html` sets in its page.
         """
-        points = self._kin.extent_points(qs)
         joints = self._kin.key_points(qs)
+        points = self._kin.extent_points(qs, joints)
         self.camera = _camera_view(points, joints)
         about_origin = _camera_view(points, joints, target=np.zeros(3))
         # The same direction as the centred view, so the page's camera only slides.
